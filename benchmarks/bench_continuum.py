@@ -15,10 +15,10 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from continuum.actuation import Alpha1, Alpha2, AlphaAct, AlphaBend, Zero  # noqa: E402
-from continuum.channel import solve_channel  # noqa: E402
-from continuum.paths import Sinusoid, Spiral  # noqa: E402
-from continuum.rod import Rod  # noqa: E402
+from activerod.continuum.actuation import Alpha1, Alpha2, AlphaAct, AlphaBend, Zero  # noqa: E402
+from activerod.continuum.channel import solve_channel  # noqa: E402
+from activerod.continuum.paths import Sinusoid, Spiral  # noqa: E402
+from activerod.continuum.rod import Rod  # noqa: E402
 
 
 def cases():

@@ -17,12 +17,12 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
-from continuum.actuation import UserActuation
-from continuum.freepath import solve_free_path
-from continuum.paths import Sinusoid
-from continuum.problems import FreePathProblem
-from continuum.rod import Rod
-from continuum.steering import serpentine
+from activerod.continuum.actuation import UserActuation
+from activerod.continuum.freepath import solve_free_path
+from activerod.continuum.paths import Sinusoid
+from activerod.continuum.problems import FreePathProblem
+from activerod.continuum.rod import Rod
+from activerod.continuum.steering import serpentine
 
 DT = 1e-3
 

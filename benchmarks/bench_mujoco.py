@@ -23,11 +23,11 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 import mujoco  # noqa: E402
 
-from continuum.paths import Sinusoid  # noqa: E402
-from continuum.problems import FreePathProblem  # noqa: E402
-from continuum.rod import Rod  # noqa: E402
-from continuum.steering import serpentine  # noqa: E402
-from multibody.mujoco_plane import prepare  # noqa: E402
+from activerod.continuum.paths import Sinusoid  # noqa: E402
+from activerod.continuum.problems import FreePathProblem  # noqa: E402
+from activerod.continuum.rod import Rod  # noqa: E402
+from activerod.continuum.steering import serpentine  # noqa: E402
+from activerod.multibody.mujoco_plane import prepare  # noqa: E402
 
 
 def problem(t_end: float) -> FreePathProblem:

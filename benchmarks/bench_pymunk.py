@@ -25,14 +25,14 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import numpy as np  # noqa: E402
 import pymunk  # noqa: E402
 
-import multibody.pymunk_channel as pc  # noqa: E402
-from continuum.actuation import Alpha1, Alpha2, AlphaAct, AlphaBend, Zero  # noqa: E402
-from continuum.channel import solve_channel  # noqa: E402
-from continuum.paths import Circle, Sinusoid, Spiral  # noqa: E402
-from continuum.problems import ChannelProblem  # noqa: E402
-from continuum.rod import Rod  # noqa: E402
-from multibody.chain import LAYOUTS, build_chain  # noqa: E402
-from multibody.record import SimulationError  # noqa: E402
+import activerod.multibody.pymunk_channel as pc  # noqa: E402
+from activerod.continuum.actuation import Alpha1, Alpha2, AlphaAct, AlphaBend, Zero  # noqa: E402
+from activerod.continuum.channel import solve_channel  # noqa: E402
+from activerod.continuum.paths import Circle, Sinusoid, Spiral  # noqa: E402
+from activerod.continuum.problems import ChannelProblem  # noqa: E402
+from activerod.continuum.rod import Rod  # noqa: E402
+from activerod.multibody.chain import LAYOUTS, build_chain  # noqa: E402
+from activerod.multibody.record import SimulationError  # noqa: E402
 
 
 def case_problem(name: str, t_end: float | None = None) -> ChannelProblem:

@@ -23,7 +23,7 @@ def code_version(packages: tuple = ("continuum", "multibody")) -> str:
     the report's figures and tables, of comparisons/ too)."""
     import importlib
     h = hashlib.sha256()
-    for pkg in (importlib.import_module(name) for name in packages):
+    for pkg in (importlib.import_module(f"activerod.{name}") for name in packages):
         root = Path(pkg.__file__).parent
         for f in sorted(root.rglob("*.py")):
             h.update(str(f.relative_to(root.parent)).encode())

@@ -11,10 +11,10 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Callable
 
-from continuum.actuation import Alpha1, Alpha2, AlphaAct, AlphaBend, Zero
-from continuum.paths import Sinusoid, Spiral
-from continuum.problems import ChannelProblem, FreePathProblem
-from continuum.rod import G_ACCEL, ParameterError, Rod
+from ..continuum.actuation import Alpha1, Alpha2, AlphaAct, AlphaBend, Zero
+from ..continuum.paths import Sinusoid, Spiral
+from ..continuum.problems import ChannelProblem, FreePathProblem
+from ..continuum.rod import G_ACCEL, ParameterError, Rod
 
 
 class UnknownCaseError(KeyError):
@@ -106,14 +106,14 @@ class Case:
         for s in self.studies:
             if s.engine == engine:
                 return s
-        if default and engine == ENGINE_OF_KIND[self.kind]:
+        from ..multibody.engine import get_engine
+        if default and self.kind in get_engine(engine).kinds:
             return Study(engine=engine, requirement="(no study: a plain comparison with the continuum)",
                          links=_m({"quick": (16,), "full": (32,)}), metrics=DEFAULT_METRICS[self.kind])
         engines = ", ".join(s.engine for s in self.studies) or "none"
         raise ParameterError(f"case {self.name!r} has no study with engine {engine!r} (engines: {engines})")
 
 
-ENGINE_OF_KIND = {"channel": "pymunk", "free-path": "mujoco"}
 DEFAULT_METRICS = {"channel": ("s0", "shape", "force_weak", "force_window", "force_strong"),
                    "free-path": ("s0", "head_path", "shape", "force_weak", "force_window", "force_strong",
                                  "zigzag", "stall_time")}
@@ -153,7 +153,7 @@ def _sinusoid(which):
 
 
 def _serpentine(p):
-    from continuum.steering import serpentine
+    from ..continuum.steering import serpentine
     rod = _rod(p)
     n = int(p["n"])
     act = serpentine(rod, p["zeta"], n, p["V"], base=p["base"], delta_frac=p["delta_frac"],
@@ -163,7 +163,7 @@ def _serpentine(p):
 
 
 def _turn(p):
-    from continuum.freepath import turn_problem
+    from ..continuum.freepath import turn_problem
     return turn_problem(rod=_rod(p), V=p["V"], amplitude=p["amplitude"], wavelength=p["wavelength"],
                         bias=p["bias"], ramp_time=p["ramp_time"], t_end=p["t_end"], tail=p["tail"])
 

@@ -20,7 +20,7 @@ def _analytic_s0(case, p, t):
 
 
 def _rod(p):
-    from continuum.rod import Rod
+    from ..continuum.rod import Rod
     return Rod(L=p["L"], EJ=p["EJ"], rhoA=p["rhoA"], gamma=p["gamma"], rhoJ=p["rhoJ"])
 
 
@@ -33,7 +33,7 @@ def continuum_residuals(case, p, sol, fields) -> dict:
     if a is not None:
         out["s0_vs_analytic_over_L"] = float(np.max(np.abs(s0 - a)) / p["L"])
     if case.name == "spiral-passive":
-        from continuum import closed_forms as cf
+        from ..continuum import closed_forms as cf
         V = float(cf.spiral_V(p["xi1"], p["xi2"], _rod(p), p["K"]))
         out["exit_speed_vs_V"] = float(abs(sol.state(T)[1] - V) / V)
         out["V_closed_form"] = float(V)
@@ -42,7 +42,7 @@ def continuum_residuals(case, p, sol, fields) -> dict:
         scale = max(max(float(np.max(np.abs(f.N))) for f in fields), p["gamma"] * p["L"],
                     max(float(np.max(np.abs(f.M * f.k))) for f in fields), 1e-300)
         out["residual_L_rel"] = out["residual_L_max_N"] / scale
-    from continuum.closed_forms import fields_for_case
+    from ..continuum.closed_forms import fields_for_case
     ref = fields_for_case(case.name, p)
     if ref is not None:
         for name in ("N", "H", "f"):

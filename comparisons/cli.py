@@ -140,20 +140,24 @@ def _engine_options(args, case):
     return opts
 
 
-def _default_engine(case):
-    return "pymunk" if case.kind == "channel" else "mujoco"
+def _engine(args, case):
+    """The engine named by --engine (default: the one of the case's kind), checked against the case."""
+    from ..multibody.engine import default_engine, get_engine
+    eng = get_engine(args.engine or default_engine(case.kind))
+    if case.kind not in eng.kinds:
+        raise UsageError(f"engine {eng.name!r} does not run {case.kind} cases (it runs: {', '.join(eng.kinds)})")
+    return eng
 
 
 def cmd_simulate(args):
-    from multibody.record import Trajectory
+    from ..multibody.record import Trajectory
     from . import plots
     from .cases import get_case
     from .study import make_spec, reference, run_metrics, simulate_spec
     case = get_case(args.case)
-    engine = args.engine or _default_engine(case)
-    if (engine == "pymunk") != (case.kind == "channel"):
-        raise UsageError(f"engine {engine!r} does not run {case.kind} cases "
-                         f"(pymunk: channel cases, mujoco: free-path cases)")
+    eng = _engine(args, case)
+    engine = eng.name
+    args.layout = args.layout or eng.default_layout
     overrides = _parse_sets(args.set)
     spec = make_spec(case, engine, args.links, args.layout, "full", args.dt, overrides,
                      _engine_options(args, case), args.t_end)
@@ -162,7 +166,7 @@ def cmd_simulate(args):
         traj = simulate_spec(spec, progress=True)
         result = {"status": traj.status, "message": traj.message, "trajectory": traj.to_dict()}
     except Exception as exc:
-        from continuum.rod import ParameterError
+        from ..continuum.rod import ParameterError
         if isinstance(exc, ParameterError):
             raise
         partial = getattr(exc, "partial", None)
@@ -238,10 +242,11 @@ def print_summary(summary, file=sys.stdout):
 def cmd_converge(args):
     from .cache import RunCache
     from .cases import get_case
-    from .study import make_executor, run_study
+    from .executors import make_executor
+    from .study import run_study
     from . import plots
     case = get_case(args.case)
-    engine = args.engine or _default_engine(case)
+    engine = _engine(args, case).name
     overrides = _parse_sets(args.set)
     ex = make_executor(args.jobs, args.scheduler)
     try:
@@ -266,9 +271,12 @@ def cmd_sweep(args):
     import itertools
     from .cache import RunCache
     from .cases import get_case
-    from .study import make_executor, make_spec, run_metrics, run_specs
+    from .executors import make_executor
+    from .study import make_spec, run_metrics, run_specs
     case = get_case(args.case)
-    engine = args.engine or _default_engine(case)
+    eng = _engine(args, case)
+    engine = eng.name
+    args.layout = args.layout or eng.default_layout
     grid = {}
     for g in args.grid:
         if "=" not in g:
@@ -388,7 +396,8 @@ def build_parser():
     c.set_defaults(func=cmd_continuum)
 
     def add_engine(sp, links_many=False):
-        sp.add_argument("--engine", choices=("pymunk", "mujoco"),
+        from ..multibody.engine import engine_names
+        sp.add_argument("--engine", choices=engine_names(),
                         help="pymunk (channel cases) or mujoco (free-path cases); default by case kind")
         if links_many:
             sp.add_argument("--links", type=_positive_int, nargs="+", metavar="N", help="numbers of links")
@@ -396,8 +405,9 @@ def build_parser():
                             help="chain layouts (default: the study's)")
         else:
             sp.add_argument("--links", type=_positive_int, required=True, metavar="N", help="number of links")
-            sp.add_argument("--layout", choices=("uniform", "end-corrected", "tiled"), default="end-corrected",
-                            help="chain layout: uniform (first order), end-corrected or tiled (second order)")
+            sp.add_argument("--layout", choices=("uniform", "end-corrected", "tiled"),
+                            help="chain layout: uniform (first order), end-corrected or tiled (second order); "
+                                 "default: the engine's")
         sp.add_argument("--channel", choices=("groove", "walls"), help="pymunk channel model (default groove)")
         sp.add_argument("--friction", choices=("drag", "contact"), help="mujoco friction model (default drag)")
         sp.add_argument("--c-lat", type=_positive_float, dest="c_lat", metavar="C",
@@ -436,7 +446,6 @@ def build_parser():
                        "zeta, or links, dt, c_lat, layout) and writes one table (CSV or JSON by extension).")
     add_case(c)
     add_engine(c)
-    c.set_defaults(layout="end-corrected")
     c.add_argument("--grid", action="append", required=True, metavar="NAME=v1,v2",
                    help="values of one parameter (repeatable)")
     add_study(c)
@@ -448,7 +457,7 @@ def build_parser():
     c.add_argument("--quick", action="store_true", help="small N and short horizons (about 2 minutes)")
     c.add_argument("--out", default="report", metavar="DIR", help="output directory (default ./report)")
     c.add_argument("--cases", nargs="+", metavar="CASE", help="only these cases")
-    c.add_argument("--engines", nargs="+", choices=("pymunk", "mujoco", "continuum"), help="only these engines")
+    c.add_argument("--engines", nargs="+", help="only these engines ('continuum' for the continuum checks)")
     c.add_argument("--jobs", type=_positive_int, default=2, help="parallel runs (default 2)")
     c.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask cluster at ADDRESS")
     c.add_argument("--cache", metavar="DIR", help="run cache directory (default .activerod-cache)")
@@ -470,7 +479,7 @@ def build_parser():
 
 
 def main(argv=None) -> int:
-    from continuum.rod import ParameterError
+    from ..continuum.rod import ParameterError
     from .cases import UnknownCaseError
     parser = build_parser()
     args = parser.parse_args(argv)

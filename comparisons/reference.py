@@ -4,7 +4,7 @@ Solutions share one protocol: .status, .message, .t_final, .state(t), .sample(ti
 """
 from __future__ import annotations
 
-from continuum.problems import ChannelProblem, FreePathProblem
+from ..continuum.problems import ChannelProblem, FreePathProblem
 
 
 # Fourth-order Adams-Bashforth at dt = 2 ms: one force evaluation per step, and on the registry's
@@ -18,11 +18,11 @@ FREE_PATH_OPTIONS = {"method": "ab4", "dt": 2e-3, "panels": 32}
 def solve_continuum(problem, **options):
     """Solve the continuum direct problem (channel: (s0channel); free path: (s0snake))."""
     if isinstance(problem, ChannelProblem):
-        from continuum.channel import solve_channel
+        from ..continuum.channel import solve_channel
         return solve_channel(problem.rod, problem.path, problem.actuation, problem.s0_init,
                              problem.s0dot_init, problem.t_end, s0_stop=problem.s0_stop, **options)
     if isinstance(problem, FreePathProblem):
-        from continuum.freepath import solve_free_path
+        from ..continuum.freepath import solve_free_path
         opts = dict(FREE_PATH_OPTIONS)
         opts.update(options)
         return solve_free_path(problem, perturb=problem.perturb, **opts)

@@ -73,7 +73,7 @@ def continuum_check(case, out_dir: Path, tier: str):
 
 def study_figures(case, engine, summary, specs, results, out_dir: Path) -> list:
     """Convergence, s0(t), force profiles and rod snapshots (finest N) for one study."""
-    from multibody.record import Trajectory
+    from ..multibody.record import Trajectory
     figs = []
     f = out_dir / f"{case.name}-{engine}-convergence.png"
     if plots.plot_convergence(summary, f):
@@ -285,7 +285,8 @@ def validate(quick=False, out="report", jobs=2, cases=None, engines=None, schedu
     out_dir.mkdir(parents=True, exist_ok=True)
     names = cases or list(CASES)
     selected = [get_case(n) for n in names]
-    engines = engines or ["continuum", "pymunk", "mujoco"]
+    from ..multibody.engine import engine_names
+    engines = engines or ["continuum", *engine_names()]
     cache = RunCache(cache_dir, disabled=no_cache)
     doc = {"schema": 1, "tier": tier, "generated": _dt.datetime.now().isoformat(timespec="seconds"),
            "versions": versions(), "machine": machine(), "cases": {}, "failures": [], "findings": []}

@@ -10,19 +10,17 @@ import math
 import sys
 import time
 import traceback
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from functools import lru_cache
-import multiprocessing as mp
 
 import numpy as np
 
 from . import metrics as M
 from .cache import RunCache, run_key, versions
+from .executors import SerialExecutor, make_executor  # noqa: F401 (re-exported)
 from .cases import Case, get_case
 from .convergence import observed_order, richardson
 from .reference import solve_continuum
 
-ENGINES = ("pymunk", "mujoco")
 RECORD_POINTS = 1000   # time-series samples kept per run
 DETERMINISTIC_FAILURES = ("SimulationError", "ParameterError", "SolverError")
 # metrics also computed against a study's extra continuum references (suffix _label)
@@ -52,20 +50,29 @@ def _snapshots(case, overrides, horizon):
     return times
 
 
+def settings_of(spec: dict, progress: bool = False):
+    """The engine, its RunSettings and Options for a spec (ParameterError on bad values)."""
+    from ..multibody.engine import RunSettings, get_engine
+    eng = get_engine(spec["engine"])
+    settings = RunSettings(N=spec["links"], layout=spec["layout"], dt=spec["dt"], t_end=spec["t_end"],
+                           snapshot_times=tuple(spec["snapshots"]), progress=progress)
+    return eng, settings, eng.options(spec["options"])
+
+
+def check_spec(spec: dict) -> None:
+    """Refuse, before any run, a spec its engine cannot run (ParameterError): unknown options, a
+    problem kind the engine does not run, a time step beyond its stability limit."""
+    case = get_case(spec["case"])
+    eng, settings, options = settings_of(spec)
+    eng.check(case.problem(spec["overrides"], t_end=spec["t_end"]), settings, options)
+
+
 def simulate_spec(spec: dict, progress: bool = False):
     """Run the engine a spec names on the case's problem; returns its Trajectory (may raise)."""
     case = get_case(spec["case"])
     problem = case.problem(spec["overrides"], t_end=spec["t_end"])
-    kw = dict(N=spec["links"], layout=spec["layout"], dt=spec["dt"], t_end=spec["t_end"],
-              snapshot_times=tuple(spec["snapshots"]), progress=progress)
-    kw.update(spec["options"])
-    if spec["engine"] == "pymunk":
-        from multibody.pymunk_channel import simulate
-    elif spec["engine"] == "mujoco":
-        from multibody.mujoco_plane import simulate
-    else:
-        raise ValueError(f"unknown engine {spec['engine']!r}; engines: {', '.join(ENGINES)}")
-    return simulate(problem, **kw)
+    eng, settings, options = settings_of(spec, progress)
+    return eng.run(problem, settings, options)
 
 
 def _thin(d: dict) -> dict:
@@ -81,12 +88,12 @@ def _thin(d: dict) -> dict:
     return d
 
 
-def execute_run(spec: dict) -> dict:
+def execute_run(spec: dict, progress: bool = False) -> dict:
     """Run one simulation; never raises: failures come back as status 'failed' with the message."""
     t0 = time.perf_counter()
     cpu0 = time.process_time()
     try:
-        traj = simulate_spec(spec)
+        traj = simulate_spec(spec, progress)
         out = {"status": traj.status, "message": traj.message, "trajectory": _thin(traj.to_dict())}
     except Exception as exc:  # recorded, the study carries on
         partial = getattr(exc, "partial", None)
@@ -97,63 +104,6 @@ def execute_run(spec: dict) -> dict:
     out["cpu"] = time.process_time() - cpu0
     out["spec"] = spec
     return out
-
-
-# ---- executors ----------------------------------------------------------------------------------
-class SerialExecutor:
-    """Runs in this process (jobs = 1)."""
-
-    def map_unordered(self, fn, items):
-        for it in items:
-            yield it, fn(it)
-
-    def close(self):
-        pass
-
-
-class PoolExecutor:
-    """A local process pool (concurrent.futures, spawn start method)."""
-
-    def __init__(self, jobs: int):
-        self.pool = ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn"))
-
-    def map_unordered(self, fn, items):
-        futs = {self.pool.submit(fn, it): i for i, it in enumerate(items)}
-        for f in as_completed(futs):
-            yield items[futs[f]], f.result()
-
-    def close(self):
-        self.pool.shutdown()
-
-
-class DaskExecutor:
-    """Runs on an existing dask.distributed cluster (optional extra: pip install 'activerod[dask]')."""
-
-    def __init__(self, address: str):
-        try:
-            from distributed import Client
-        except ImportError as exc:
-            raise RuntimeError("--scheduler needs dask.distributed: pip install 'activerod[dask]'") from exc
-        self.client = Client(address)
-
-    def map_unordered(self, fn, items):
-        from distributed import as_completed as dask_completed
-        futs = {}
-        for i, it in enumerate(items):
-            futs[self.client.submit(fn, it, pure=False, key=f"activerod-{run_key(it)[:12]}-{i}")] = i
-        for f in dask_completed(list(futs)):
-            yield items[futs[f]], f.result()
-
-    def close(self):
-        self.client.close()
-
-
-def make_executor(jobs: int = 1, scheduler: str | None = None):
-    if scheduler:
-        return DaskExecutor(scheduler)
-    if jobs and jobs > 1:
-        return PoolExecutor(jobs)
-    return SerialExecutor()
 
 
 def _progress(total, desc, enabled):
@@ -208,8 +158,8 @@ def reference(case: Case, overrides: dict | None, t_end: float):
 # ---- metrics of one run ---------------------------------------------------------------------------
 def run_metrics(case: Case, spec: dict, result: dict) -> dict:
     """Every metric the case's study names, for one finished run (NaN where not computable)."""
-    from multibody.chain import build_chain
-    from multibody.record import Trajectory
+    from ..multibody.chain import build_chain
+    from ..multibody.record import Trajectory
 
     study = case.study(spec["engine"], default=True)
     out = {"status": result["status"], "message": result["message"], "wall": result.get("wall"),
@@ -217,6 +167,8 @@ def run_metrics(case: Case, spec: dict, result: dict) -> dict:
     if result.get("trajectory") is None:
         return out
     traj = Trajectory.from_dict(result["trajectory"])
+    from ..multibody.engine import get_engine
+    diag = get_engine(spec["engine"]).diagnostics(traj)
     out["dt"] = traj.dt
     out["t_last"] = float(traj.time[-1]) if len(traj.time) else float("nan")
     if len(traj.time) < 2:
@@ -283,12 +235,12 @@ def run_metrics(case: Case, spec: dict, result: dict) -> dict:
             out["exit_speed"] = abs(out["q_exit_speed"] - v_ref) / abs(v_ref)
             out["v_ref"] = v_ref
         elif name == "energy_balance":
-            out["energy_balance"] = float(traj.diagnostics.get("energy_balance", float("nan")))
+            out["energy_balance"] = diag.energy_balance
         elif name == "stall_time":
             st = M.stall_time(traj)
             out["stalled"] = st is not None
             out["stall_time"] = float("nan") if st is None else st
-            slow = traj.diagnostics.get("t_s0dot_below_v_eps")
+            slow = diag.stall_time
             if st is not None and slow is not None:
                 # with regularised friction a stuck chain creeps: s0' first falls below the
                 # regularisation speed, then reaches 0 later; the first instant is the stall
@@ -419,12 +371,11 @@ def floor_probe_specs(case: Case, engine: str, specs: list, results: list) -> li
         p = dict(spec)
         p["dt"] = 0.5 * float(res["trajectory"]["dt"])
         out.append(("dt", lay, p))
-        if engine == "mujoco" and spec["options"].get("friction", "drag") == "drag":
-            from multibody.mujoco_plane import C_LAT
+        eng, _, options = settings_of(spec)
+        for kind, change in eng.floor_probes(options):
             q = dict(spec)
-            q["options"] = dict(spec["options"])
-            q["options"]["c_lat"] = 10.0 * float(spec["options"].get("c_lat", C_LAT))
-            out.append(("c_lat", lay, q))
+            q["options"] = {**spec["options"], **change}
+            out.append((kind, lay, q))
     return out
 
 

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from continuum.rod import Rod, ParameterError, require
+from ..continuum.rod import Rod, ParameterError, require
 
 LAYOUTS = ("uniform", "end-corrected", "tiled")
 

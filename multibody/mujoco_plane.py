@@ -13,7 +13,7 @@ import time as _time
 import numpy as np
 import mujoco
 
-from continuum.rod import G_ACCEL, require
+from ..continuum.rod import G_ACCEL, require
 from .chain import build_chain
 from .record import Snapshot, SimulationError, Trajectory
 
@@ -1044,3 +1044,97 @@ def _project_velocities(pc: PlaneChain, theta):
     MiAt = np.linalg.solve(M, A.T)
     lam = np.linalg.lstsq(A @ MiAt, A @ qv, rcond=None)[0]
     return qv - MiAt @ lam
+
+
+# ----------------------------------------------------------------------------------------------
+# the engine contract (multibody.engine)
+# ----------------------------------------------------------------------------------------------
+from dataclasses import dataclass as _dataclass  # noqa: E402
+
+from .engine import Diagnostics as _Diagnostics, Engine as _Engine  # noqa: E402
+
+
+@_dataclass(frozen=True)
+class MujocoOptions:
+    """Settings of the MuJoCo plane chain (prepare()'s keywords; simulate()'s docstring).
+
+    friction : 'drag' (lateral no-slip as an implicit viscous drag, default) or 'contact' (literal
+    anisotropic Coulomb contact of one skate per link); c_lat : lateral drag per unit length
+    [N s/m^2]; v_eps : velocity scale of the regularised axial Coulomb friction [m/s]; record_dt :
+    spacing of the time series [s]; contact_options : mapping for friction='contact' (mu, mu_lat,
+    timeconst, solimp, skate_radius, skate_half_length, skate_tilt); stall_speed [m/s]."""
+
+    friction: str = "drag"
+    c_lat: float = C_LAT
+    v_eps: float = V_EPS
+    record_dt: float = RECORD_DT
+    contact_options: object = None
+    rest_block: int | None = None
+    stall_speed: float = 0.0
+    structure: str = "links"
+    integrator: str | None = None
+    tail_treatment: str | None = None
+    tail_options: object = None
+    drag_heading: str = "mid"
+
+    def __post_init__(self):
+        require(self.friction in FRICTIONS, "friction", self.friction, "one of " + ", ".join(FRICTIONS))
+        require(isinstance(self.c_lat, (int, float)) and math.isfinite(self.c_lat) and self.c_lat > 0, "c_lat",
+                self.c_lat, "a finite lateral drag per unit length > 0 N s/m^2")
+        require(isinstance(self.v_eps, (int, float)) and math.isfinite(self.v_eps) and self.v_eps > 0, "v_eps",
+                self.v_eps, "> 0 m/s")
+
+
+# the stated limit of the time step: the tail travels at most DT_TRAVEL x L per step at the launch
+# speed. The implicit springs and drag do not limit dt; the joint constraints do: the serpentine-bend
+# chain came apart at dt = 0.1 s for N = 16, 64 and 128 alike (joint gap > 0.05 ds), the turn at
+# 0.5-1 s (docs/chains-free-path.md, "time-step limit"); 0.005 L/V is 0.065 s on the serpentines.
+DT_TRAVEL = 0.005
+
+
+class MujocoEngine(_Engine):
+    """MuJoCo chain on a plane with anisotropic friction: the free-path problems of Section 4."""
+
+    name = "mujoco"
+    kinds = ("free-path",)
+    default_layout = "end-corrected"
+    Options = MujocoOptions
+    dt_limit_reason = (f"the tail may travel at most {DT_TRAVEL:g} L per step at the launch speed: beyond "
+                       "that the joint constraints let the chain come apart (measured: serpentine-bend at "
+                       "dt = 0.1 s for N = 16..128; multibody.mujoco_plane.DT_TRAVEL)")
+
+    def versions(self) -> dict:
+        return {"mujoco": mujoco.__version__}
+
+    def stable_dt(self, problem, settings, options) -> float:
+        speed = max(abs(float(problem.s0dot_init)), 1e-2)
+        return DT_TRAVEL * problem.rod.L / speed
+
+    def default_dt(self, problem, settings, options) -> float:
+        return default_dt(build_chain(problem.rod, settings.N, settings.layout))
+
+    def floor_probes(self, options) -> list:
+        if options.friction == "drag":
+            return [("c_lat", {"c_lat": 10.0 * float(options.c_lat)})]
+        return []
+
+    def prepare(self, problem, settings, options):
+        kw = {f: getattr(options, f) for f in options.__dataclass_fields__}
+        run = prepare(problem, settings.N, settings.layout, dt=settings.dt, t_end=settings.t_end,
+                      snapshot_times=settings.snapshot_times, **kw)
+        return _ProgressRun(run, settings.progress)
+
+    def diagnostics(self, trajectory) -> _Diagnostics:
+        d = dict(trajectory.diagnostics or {})
+        return _Diagnostics(energy_balance=float(d.get("energy_residual_rel", math.nan)),
+                            max_joint_gap=float(d.get("max_joint_gap_m", math.nan)),
+                            wall_seconds=float(d.get("wall_time_s", math.nan)), steps=int(d.get("steps", 0)),
+                            stall_time=d.get("t_s0dot_below_v_eps"), extra=d)
+
+
+class _ProgressRun:
+    def __init__(self, run, progress):
+        self.inner, self.progress = run, progress
+
+    def run(self):
+        return self.inner.run(self.progress)

@@ -79,8 +79,8 @@ import scipy.sparse as _sp
 import scipy.sparse.linalg as _spla
 from pymunk._chipmunk_cffi import lib as _cp
 
-from continuum.actuation import Zero
-from continuum.rod import ParameterError, require
+from ..continuum.actuation import Zero
+from ..continuum.rod import ParameterError, require
 from .chain import build_chain
 from .record import Snapshot, SimulationError, Trajectory
 
@@ -908,3 +908,77 @@ def _trajectory(problem, chain, dt, settings, times, s0s, s0d, heads, plan, stat
                       time=np.asarray(times, dtype=float), s0=np.asarray(s0s, dtype=float),
                       s0_dot=np.asarray(s0d, dtype=float), snapshots=snaps, diagnostics=diag,
                       head=np.asarray(heads, dtype=float).reshape(-1, 2), status=status, message=message)
+
+
+# ----------------------------------------------------------------------------------------------
+# the engine contract (multibody.engine)
+# ----------------------------------------------------------------------------------------------
+from dataclasses import dataclass as _dataclass  # noqa: E402
+
+from .engine import Diagnostics as _Diagnostics, Engine as _Engine  # noqa: E402
+
+
+@_dataclass(frozen=True)
+class PymunkOptions:
+    """Settings of the pymunk channel chain (prepare()'s keywords; module docstring).
+
+    channel : 'groove' (node grooves re-aimed at the centreline, default) or 'walls' (literal wall
+    polylines and beads); drive : 'torque' or 'rest'; iterations : solver iterations (>= 1);
+    error_bias : fraction of a joint error left after 1 s; collision_slop [m]; friction_speed [m/s]
+    (None: from dt); safety : default dt = safety * stable_dt; wall_half_width [m] (None: min(l/4,
+    2 mm)); wall_segment [m]; force_window [s] (None: one step for grooves, 10 ms for walls);
+    record_every [s] (None: every step); node_mass_fraction : share of the mass on the nodes."""
+
+    channel: str = "groove"
+    drive: str = "torque"
+    iterations: int = ITERATIONS
+    error_bias: float = ERROR_BIAS
+    collision_slop: float = COLLISION_SLOP
+    friction_speed: float | None = None
+    safety: float = SAFETY
+    wall_half_width: float | None = None
+    wall_segment: float = WALL_SEGMENT
+    force_window: float | None = None
+    record_every: float | None = None
+    node_mass_fraction: float = NODE_MASS_FRACTION
+
+    def __post_init__(self):
+        require(self.channel in CHANNELS, "channel", self.channel, "'groove' or 'walls'")
+        require(self.drive in DRIVES, "drive", self.drive, "'torque' or 'rest'")
+        require(isinstance(self.iterations, (int, np.integer)) and not isinstance(self.iterations, bool)
+                and self.iterations >= 1, "iterations", self.iterations, "an integer >= 1")
+        require(0.0 < float(self.error_bias) < 1.0, "error_bias", self.error_bias, "in (0, 1)")
+        require(0 < float(self.safety) <= 1, "safety", self.safety, "in (0, 1]")
+
+
+class PymunkEngine(_Engine):
+    """pymunk (Chipmunk 2D) chain in a frictionless-walled channel: the channel problems of Section 3."""
+
+    name = "pymunk"
+    kinds = ("channel",)
+    default_layout = "end-corrected"
+    Options = PymunkOptions
+    dt_limit_reason = ("the smaller of the joint springs' explicit limit and the joint solver's "
+                       "error-correction bound (multibody.pymunk_channel.stable_dt)")
+
+    def versions(self) -> dict:
+        return {"pymunk": pymunk.version, "chipmunk": pymunk.chipmunk_version}
+
+    def stable_dt(self, problem, settings, options) -> float:
+        return stable_dt(build_chain(problem.rod, settings.N, settings.layout), options.iterations,
+                         options.error_bias)
+
+    def default_dt(self, problem, settings, options) -> float:
+        return options.safety * self.stable_dt(problem, settings, options)
+
+    def prepare(self, problem, settings, options):
+        kw = {f: getattr(options, f) for f in options.__dataclass_fields__}
+        return prepare(problem, settings.N, layout=settings.layout, dt=settings.dt, t_end=settings.t_end,
+                       snapshot_times=settings.snapshot_times, progress=settings.progress, **kw)
+
+    def diagnostics(self, trajectory) -> _Diagnostics:
+        d = dict(trajectory.diagnostics or {})
+        return _Diagnostics(energy_balance=float(d.get("energy_balance", math.nan)),
+                            max_joint_gap=float(d.get("max_joint_gap", math.nan)),
+                            wall_seconds=float(d.get("wall_seconds", math.nan)), steps=int(d.get("steps", 0)),
+                            stall_time=None, extra=d)

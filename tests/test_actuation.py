@@ -5,11 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from continuum.actuation import (Alpha1, Alpha2, AlphaAct, AlphaBend, TravellingWave, UserActuation, Zero,
+from activerod.continuum.actuation import (Alpha1, Alpha2, AlphaAct, AlphaBend, TravellingWave, UserActuation, Zero,
                                  smoothstep)
-from continuum.numerics import integrate
-from continuum.paths import Sinusoid
-from continuum.rod import ParameterError, Rod
+from activerod.continuum.numerics import integrate
+from activerod.continuum.paths import Sinusoid
+from activerod.continuum.rod import ParameterError, Rod
 
 K, V_SP, S_IN = 8.0, 0.05, 1.0
 ZETA, NW, V = 18.5, 3, 0.1

@@ -2,7 +2,7 @@
 import json
 import os
 
-from comparisons.cache import RunCache, code_version, run_key, versions
+from activerod.comparisons.cache import RunCache, code_version, run_key, versions
 
 
 def test_key_changes_with_any_parameter():

@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from comparisons.cases import get_case
-from continuum.channel import solve_channel
+from activerod.comparisons.cases import get_case
+from activerod.continuum.channel import solve_channel
 
 
 @pytest.mark.parametrize("name", ["spiral-alpha1", "spiral-alpha2"])

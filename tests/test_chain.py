@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from continuum.actuation import AlphaBend, Zero
-from continuum.paths import Circle, Sinusoid, Spiral
-from continuum.rod import ParameterError, Rod
-from multibody.chain import LAYOUTS, build_chain
+from activerod.continuum.actuation import AlphaBend, Zero
+from activerod.continuum.paths import Circle, Sinusoid, Spiral
+from activerod.continuum.rod import ParameterError, Rod
+from activerod.multibody.chain import LAYOUTS, build_chain
 
 ROD = Rod.spiral()
 

@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from continuum import closed_forms as cf
-from continuum.actuation import Alpha1, Alpha2, AlphaAct, AlphaBend, UserActuation, Zero, smoothstep
-from continuum.channel import ChannelModel, SolverError, solve_channel
-from continuum.paths import SampledPath, Sinusoid, Spiral
-from continuum.rod import ParameterError, Rod
+from activerod.continuum import closed_forms as cf
+from activerod.continuum.actuation import Alpha1, Alpha2, AlphaAct, AlphaBend, UserActuation, Zero, smoothstep
+from activerod.continuum.channel import ChannelModel, SolverError, solve_channel
+from activerod.continuum.paths import SampledPath, Sinusoid, Spiral
+from activerod.continuum.rod import ParameterError, Rod
 
 K = 8.0
 XI1, XI2 = 0.3, 1.0

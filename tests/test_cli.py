@@ -6,8 +6,8 @@ import sys
 
 import pytest
 
-from comparisons.cases import CASES
-from comparisons.cli import main
+from activerod.comparisons.cases import CASES
+from activerod.comparisons.cli import main
 
 
 def test_cases_lists_every_case_with_its_requirement(capsys):

@@ -11,11 +11,11 @@ import pytest
 from scipy.integrate import quad
 from scipy.optimize import brentq
 
-from continuum import closed_forms as cf
-from continuum.actuation import Alpha1, Alpha2, AlphaAct, AlphaBend
-from continuum.fields import reconstruct
-from continuum.paths import Sinusoid, Spiral
-from continuum.rod import Rod
+from activerod.continuum import closed_forms as cf
+from activerod.continuum.actuation import Alpha1, Alpha2, AlphaAct, AlphaBend
+from activerod.continuum.fields import reconstruct
+from activerod.continuum.paths import Sinusoid, Spiral
+from activerod.continuum.rod import Rod
 
 K, V_SP, S_IN = 8.0, 0.05, 1.0
 ZETA, NW, V_SIN = 18.5, 3, 0.1
@@ -193,7 +193,7 @@ def test_sinusoid_multiplier_and_coefficient():
 
 def test_gait_parameters_validated():
     """The system shall refuse gait parameters outside their ranges, naming them."""
-    from continuum.rod import ParameterError
+    from activerod.continuum.rod import ParameterError
     with pytest.raises(ParameterError, match="V"):
         cf.SpiralInward(K, -0.05, S_IN)
     with pytest.raises(ParameterError, match="K"):

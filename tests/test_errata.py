@@ -9,12 +9,12 @@ import math
 import numpy as np
 import pytest
 
-from continuum import closed_forms as cf
-from continuum.actuation import AlphaAct
-from continuum.fields import reconstruct
-from continuum.numerics import integrate
-from continuum.paths import Sinusoid
-from continuum.rod import Rod
+from activerod.continuum import closed_forms as cf
+from activerod.continuum.actuation import AlphaAct
+from activerod.continuum.fields import reconstruct
+from activerod.continuum.numerics import integrate
+from activerod.continuum.paths import Sinusoid
+from activerod.continuum.rod import Rod
 
 ZETA, NW, V = 18.5, 3, 0.1
 ROD = Rod.snake()

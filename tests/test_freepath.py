@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 from scipy.integrate import simpson, solve_bvp, solve_ivp
 
-from continuum.freepath import solve_free_path, turn_problem
-from continuum.paths import PathDomainError, Sinusoid, Straight
-from continuum.problems import FreePathProblem
-from continuum.rod import ParameterError, Rod
-from continuum.steering import serpentine
+from activerod.continuum.freepath import solve_free_path, turn_problem
+from activerod.continuum.paths import PathDomainError, Sinusoid, Straight
+from activerod.continuum.problems import FreePathProblem
+from activerod.continuum.rod import ParameterError, Rod
+from activerod.continuum.steering import serpentine
 
 ZETA, N, V = 18.5, 3, 0.1
 ROD = Rod.snake()
@@ -387,7 +387,7 @@ def test_turn_problem_is_compatible_and_frictionless_by_default():
 def reference_rk4(problem, dt, n_steps, perturb=0.0):
     """The solver's RK4 scheme with FreePathModel.force on CreatedPath objects (the quadrature on
     sorted nodes with the actuation's own alpha_s), a few steps: s0 and s0' at the step instants."""
-    from continuum.freepath import CreatedPath, FreePathModel, _NodeStore
+    from activerod.continuum.freepath import CreatedPath, FreePathModel, _NodeStore
     rod, act, ip = problem.rod, problem.actuation, problem.initial_path
     Lr, m, h = rod.L, rod.m, dt
     model = FreePathModel(rod, act, tail=problem.tail)
@@ -421,7 +421,7 @@ def reference_rk4(problem, dt, n_steps, perturb=0.0):
 
 def wrapped(act):
     """The same alpha through UserActuation: no separable form, so the solver calls alpha_s."""
-    from continuum.actuation import UserActuation
+    from activerod.continuum.actuation import UserActuation
     return UserActuation(act.alpha, act.alpha_s, act.alpha_ss, act.alpha_t)
 
 
@@ -456,7 +456,7 @@ def created_run():
 def stage_vs_reference(sol, s, v, half):
     """The solver's stage at the last step instant (+ h/2) with the tail at s, speed v, and the
     reference FreePathModel.force on the same path (with the head piece to s + L)."""
-    from continuum.freepath import CreatedPath, _stage_function
+    from activerod.continuum.freepath import CreatedPath, _stage_function
     pb, store, model, h = sol.problem, sol._store, sol.model, sol.dt
     i = sol.n_steps
     stage, st = _stage_function(model, store, pb.initial_path, sol.xi_j, h, i + 1, 0.0)
@@ -490,8 +490,8 @@ def test_fast_stage_equals_the_reference_force(serp, created_run, phase, where):
 
 def test_separable_forms_reproduce_the_actuations():
     """c(t) . phi(s) = alpha_s(s, t) and the end values of each separable form, at several t at once."""
-    from continuum.actuation import AlphaAct, AlphaBend, TravellingWave, UserActuation, Zero
-    from continuum.freepath import separable_form
+    from activerod.continuum.actuation import AlphaAct, AlphaBend, TravellingWave, UserActuation, Zero
+    from activerod.continuum.freepath import separable_form
     acts = {"act": AlphaAct(ROD, ZETA, N, V, phase0=0.3), "bend": AlphaBend(ROD, ZETA, N, V),
             "wave": TravellingWave(12.0, L / 3, V, phase=0.2, bias=1.5, ramp_time=1.0),
             "zero": Zero(), "sum": AlphaAct(ROD, ZETA, N, V) + TravellingWave(3.0, L / 2, -V),
@@ -524,7 +524,7 @@ def test_separable_forms_reproduce_the_actuations():
 def test_node_store_grows_and_paths_see_the_new_buffers():
     """A store that grows (capacity 3) holds the same nodes as one that does not, and a created
     path made before it grew reads the nodes appended after."""
-    from continuum.freepath import CreatedPath, _NodeStore
+    from activerod.continuum.freepath import CreatedPath, _NodeStore
     stores = [_NodeStore(cap) for cap in (3, 100)]
     paths = []
     for store in stores:
@@ -562,7 +562,7 @@ def test_split_panel_expansion_equals_direct_evaluation():
     """The nodes and w phi of a split panel from the expansion in powers of the breakpoint's
     displacement equal the direct evaluation to round-off (1e-14 of their scale) up to the radius
     (serpentine basis: sin, cos of s/lam and the steering powers)."""
-    from continuum.freepath import FreePathModel, _NodeLayouts, separable_form
+    from activerod.continuum.freepath import FreePathModel, _NodeLayouts, separable_form
     act = serpentine(ROD, ZETA, N, V)
     model = FreePathModel(ROD, act)
     form = separable_form(act, L)

@@ -2,13 +2,13 @@
 import numpy as np
 import pytest
 
-from comparisons import metrics as M
-from continuum.actuation import AlphaAct
-from continuum.channel import solve_channel
-from continuum.paths import Sinusoid
-from continuum.rod import Rod
-from multibody.chain import build_chain
-from multibody.record import Snapshot
+from activerod.comparisons import metrics as M
+from activerod.continuum.actuation import AlphaAct
+from activerod.continuum.channel import solve_channel
+from activerod.continuum.paths import Sinusoid
+from activerod.continuum.rod import Rod
+from activerod.multibody.chain import build_chain
+from activerod.multibody.record import Snapshot
 
 
 @pytest.fixture(scope="module")
@@ -87,7 +87,7 @@ def test_zigzag_sees_only_the_alternating_mode(sinusoid_fields):
 
 
 def test_s0_and_exit_speed_metrics():
-    from multibody.record import Trajectory
+    from activerod.multibody.record import Trajectory
 
     class Ref:
         t_final = 2.0

@@ -10,12 +10,12 @@ import math
 import numpy as np
 import pytest
 
-from continuum.actuation import TravellingWave, UserActuation, Zero
-from continuum.paths import Circle, Sinusoid, Straight
-from continuum.problems import FreePathProblem
-from continuum.rod import ParameterError, Rod
-from multibody.chain import build_chain
-from multibody.mujoco_plane import SimulationError, default_dt, fit_on_path, simulate
+from activerod.continuum.actuation import TravellingWave, UserActuation, Zero
+from activerod.continuum.paths import Circle, Sinusoid, Straight
+from activerod.continuum.problems import FreePathProblem
+from activerod.continuum.rod import ParameterError, Rod
+from activerod.multibody.chain import build_chain
+from activerod.multibody.mujoco_plane import SimulationError, default_dt, fit_on_path, simulate
 
 
 def _const(alpha0):
@@ -84,7 +84,7 @@ def test_slip_vanishes_as_c_lat_grows():
 
 def test_absurd_time_step_raises_simulation_error_with_place():
     rod = Rod.snake()
-    from continuum.steering import serpentine
+    from activerod.continuum.steering import serpentine
     prob = FreePathProblem(rod, Sinusoid.with_waves(18.5, rod.L, 3), serpentine(rod, 18.5, 3, 0.1, base="bend"),
                            s0dot_init=0.1, t_end=2.0)
     with pytest.raises(SimulationError) as err:
@@ -162,7 +162,7 @@ def test_contact_model_follows_circle_with_centripetal_force():
 def test_serpentine_stalls_while_serpentine_bend_does_not():
     """The finding: on the alpha_act serpentine the chain stalls within 2 s (the continuum with the
     paper's tail condition keeps s0 = V t), on alpha_bend it keeps going with s0 close to V t."""
-    from continuum.steering import serpentine
+    from activerod.continuum.steering import serpentine
     rod = Rod.snake()
     path = Sinusoid.with_waves(18.5, rod.L, 3)
     out = {}

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from continuum.paths import Circle, PathDomainError, SampledPath, Sinusoid, Spiral, Straight
-from continuum.rod import ParameterError
+from activerod.continuum.paths import Circle, PathDomainError, SampledPath, Sinusoid, Spiral, Straight
+from activerod.continuum.rod import ParameterError
 
 ZETA, L, NW = 18.5, 1.3, 3
 

@@ -7,14 +7,14 @@ import pymunk
 import pymunk.batch
 import pytest
 
-import multibody.pymunk_channel as pc
-from continuum.actuation import Alpha1, Alpha2, AlphaAct, AlphaBend, Zero
-from continuum.channel import solve_channel
-from continuum.paths import Circle, Sinusoid, Spiral
-from continuum.problems import ChannelProblem
-from continuum.rod import ParameterError, Rod
-from multibody.chain import build_chain
-from multibody.record import SimulationError
+import activerod.multibody.pymunk_channel as pc
+from activerod.continuum.actuation import Alpha1, Alpha2, AlphaAct, AlphaBend, Zero
+from activerod.continuum.channel import solve_channel
+from activerod.continuum.paths import Circle, Sinusoid, Spiral
+from activerod.continuum.problems import ChannelProblem
+from activerod.continuum.rod import ParameterError, Rod
+from activerod.multibody.chain import build_chain
+from activerod.multibody.record import SimulationError
 
 
 def spiral_V(rod=Rod.spiral(), K=8.0, xi1=0.3, xi2=1.0):

@@ -1,7 +1,7 @@
 """validate: the report, metrics.json and figures, from the quick tier's cached runs."""
 import json
 
-from comparisons.report import validate
+from activerod.comparisons.report import validate
 
 
 def test_validate_writes_report_metrics_and_figures(quick, quick_cache_dir, tmp_path, capsys):

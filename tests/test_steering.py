@@ -5,10 +5,10 @@ import warnings
 import numpy as np
 import pytest
 
-from continuum.actuation import AlphaAct
-from continuum.numerics import integrate
-from continuum.rod import Rod, ParameterError
-from continuum.steering import SteeringSingularityWarning, SteeringTerm, serpentine
+from activerod.continuum.actuation import AlphaAct
+from activerod.continuum.numerics import integrate
+from activerod.continuum.rod import Rod, ParameterError
+from activerod.continuum.steering import SteeringSingularityWarning, SteeringTerm, serpentine
 
 ZETA, N, V = 18.5, 3, 0.1
 ROD = Rod.snake()
@@ -203,7 +203,7 @@ def test_closed_form_min_norm_matches_kkt_solve():
 def test_coefficients_for_many_instants_at_once_equal_one_at_a_time(base):
     """The min-norm coefficients evaluated for an array of t (the free-path solver's blocks of
     steps) are those of the scalar evaluation, bit for bit; so are alpha~(L), alpha~_t(L)."""
-    from continuum.freepath import separable_form
+    from activerod.continuum.freepath import separable_form
     serp = serpentine(ROD, ZETA, N, V, base=base)
     st = serp.steering
     ts = np.linspace(0.0, 3 * T, 97) + 1e-3
@@ -225,7 +225,7 @@ def test_coefficients_for_many_instants_at_once_equal_one_at_a_time(base):
 def test_paper_variant_form_evaluates_instant_by_instant():
     """The 'paper' steering term has no closed form for blocks of instants: its separable form
     goes through the scalar system (so that a near-singular instant warns when it is used)."""
-    from continuum.freepath import separable_form
+    from activerod.continuum.freepath import separable_form
     serp = serpentine(ROD, ZETA, N, V, variant="paper")
     form = separable_form(serp, L)
     assert not form.vectorized

@@ -5,9 +5,10 @@ import numpy as np
 
 import pytest
 
-from comparisons.cache import RunCache, run_key
-from comparisons.cases import get_case
-from comparisons.study import (SerialExecutor, execute_run, make_spec, run_specs, run_study, study_specs,
+from activerod.comparisons.cache import RunCache, run_key
+from activerod.comparisons.cases import get_case
+from activerod.comparisons.executors import SerialExecutor
+from activerod.comparisons.study import (execute_run, make_spec, run_specs, run_study, study_specs,
                                summarise)
 
 CASE = "spiral-passive"
@@ -63,7 +64,7 @@ def test_the_same_run_gives_the_same_numbers_twice():
 
 def test_dask_cluster_gives_the_same_metrics_as_the_local_run(tmp_path):
     distributed = pytest.importorskip("distributed")
-    from comparisons.study import DaskExecutor
+    from activerod.comparisons.executors import DaskExecutor
     local = run_study(CASE, "pymunk", "quick", cache=RunCache(disabled=True), executor=SerialExecutor(), **SHORT)
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster:

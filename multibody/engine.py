@@ -1,0 +1,214 @@
+"""The engine contract: what a chain simulator offers the studies, and the registry of engines.
+
+An engine runs a continuum problem's chain (N links, a layout) driven by the problem's alpha(s, t)
+and returns a :class:`~activerod.multibody.record.Trajectory`. Everything outside multibody/ talks
+to engines only through this module: ``get_engine(name)`` and the :class:`Engine` it returns.
+
+Adding an engine is one module that defines an :class:`Engine` subclass and one ``register()``
+call (see ENGINES at the bottom, and tests/test_engine_contract.py for a third, small engine).
+
+The contract, in order (scipy's OdeSolver is the model):
+ 1. ``name``, ``kinds`` (the problem kinds it runs: 'channel', 'free-path'), ``default_layout``;
+ 2. ``Options``: a frozen dataclass of the engine's own settings, validated in __post_init__,
+    with defaults and units in its docstring; ``options(dict)`` builds it and refuses unknown names;
+ 3. ``versions()``: the libraries whose version decides the numbers (part of the cache key);
+ 4. ``stable_dt(problem, settings, options)``: the largest time step the engine can take (its
+    stated estimate), ``default_dt(...)``: the step used when none is given; ``check(...)`` raises
+    ParameterError, before any run, for a dt beyond the limit;
+ 5. ``floor_probes(options)``: the runs that measure the error floor at the finest N besides dt/2,
+    as (kind, option changes) pairs, e.g. ('c_lat', {'c_lat': 1e6});
+ 6. ``prepare(problem, settings, options)`` -> an object whose ``run()`` returns the Trajectory
+    (raising SimulationError, with the partial trajectory, on NaN or drift);
+ 7. ``diagnostics(trajectory)`` -> :class:`Diagnostics`, the engine's own record under common names.
+SI units throughout.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Any, ClassVar
+
+from ..continuum.rod import ParameterError
+from .chain import LAYOUTS
+
+
+class UnknownEngineError(ParameterError):
+    pass
+
+
+@dataclass(frozen=True)
+class RunSettings:
+    """What every engine's run needs besides its own options.
+
+    N : number of links (>= 2); layout : one of multibody.chain.LAYOUTS; dt : time step [s] or None
+    (the engine's default); t_end : horizon [s] or None (the problem's); snapshot_times : [s];
+    progress : a progress bar on stderr for long runs."""
+
+    N: int
+    layout: str
+    dt: float | None = None
+    t_end: float | None = None
+    snapshot_times: tuple = ()
+    progress: bool = False
+
+    def __post_init__(self):
+        if isinstance(self.N, bool) or not isinstance(self.N, (int,)) or self.N < 2:
+            try:
+                ok = int(self.N) == self.N and int(self.N) >= 2
+            except (TypeError, ValueError):
+                ok = False
+            if not ok:
+                raise ParameterError(f"invalid number of links N = {self.N!r}: must be >= 2 (an integer)")
+            object.__setattr__(self, "N", int(self.N))
+        if self.layout not in LAYOUTS:
+            raise ParameterError(f"unknown layout {self.layout!r}; layouts: {', '.join(LAYOUTS)}")
+        for name in ("dt", "t_end"):
+            v = getattr(self, name)
+            if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ParameterError(f"invalid {name} = {v!r}: must be a finite time > 0 s")
+        object.__setattr__(self, "snapshot_times", tuple(float(t) for t in self.snapshot_times))
+
+
+@dataclass(frozen=True)
+class Diagnostics:
+    """One record of a run's health, the same field names for every engine.
+
+    energy_balance : largest |E - E0 - W + D| over the run relative to the run's energy scale (-);
+    max_joint_gap : largest distance between the ends of neighbouring links [m];
+    wall_seconds : wall time of the run [s]; steps : time steps taken;
+    stall_time : first time s0' fell below the engine's creep speed (None when it did not) [s];
+    extra : the engine's other diagnostics, by its own names."""
+
+    energy_balance: float = math.nan
+    max_joint_gap: float = math.nan
+    wall_seconds: float = math.nan
+    steps: int = 0
+    stall_time: float | None = None
+    extra: MappingProxyType = field(default_factory=lambda: MappingProxyType({}))
+
+    def to_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["extra"] = dict(self.extra)
+        return d
+
+
+class Engine:
+    """Base of every engine (see the module docstring for the contract)."""
+
+    name: ClassVar[str] = ""
+    kinds: ClassVar[tuple] = ()
+    default_layout: ClassVar[str] = "end-corrected"
+    Options: ClassVar[type] = None
+
+    # -- options ---------------------------------------------------------------------------------
+    def options(self, values: dict | None = None):
+        """The engine's Options from a dict; an unknown name is a ParameterError naming the known."""
+        values = dict(values or {})
+        known = {f.name for f in dataclasses.fields(self.Options)}
+        bad = sorted(set(values) - known)
+        if bad:
+            raise ParameterError(f"engine {self.name!r} has no option {', '.join(map(repr, bad))}; "
+                                 f"its options are: {', '.join(sorted(known))}")
+        return self.Options(**values)
+
+    def option_names(self) -> tuple:
+        return tuple(f.name for f in dataclasses.fields(self.Options))
+
+    # -- what the cache and the report record ------------------------------------------------------
+    def versions(self) -> dict:
+        return {}
+
+    # -- time step ---------------------------------------------------------------------------------
+    def stable_dt(self, problem, settings: RunSettings, options) -> float:
+        raise NotImplementedError
+
+    def default_dt(self, problem, settings: RunSettings, options) -> float:
+        return self.stable_dt(problem, settings, options)
+
+    def check(self, problem, settings: RunSettings, options) -> None:
+        """ParameterError for a problem this engine does not run or a dt beyond its limit."""
+        kind = getattr(problem, "kind", None)
+        if kind not in self.kinds:
+            raise ParameterError(f"engine {self.name!r} does not run {kind} problems "
+                                 f"(it runs: {', '.join(self.kinds)})")
+        if settings.dt is not None:
+            limit = self.stable_dt(problem, settings, options)
+            if settings.dt > limit:
+                raise ParameterError(
+                    f"invalid parameter dt = {settings.dt!r}: must be <= {limit:.4g} s, {self.name}'s "
+                    f"stability limit for N = {settings.N} ({settings.layout}); {self.dt_limit_reason}")
+
+    dt_limit_reason: ClassVar[str] = ""
+
+    def floor_probes(self, options) -> list:
+        """(kind, option changes) of the floor probes besides dt/2 (none by default)."""
+        return []
+
+    # -- running -----------------------------------------------------------------------------------
+    def prepare(self, problem, settings: RunSettings, options) -> Any:
+        raise NotImplementedError
+
+    def run(self, problem, settings: RunSettings, options):
+        """prepare(...).run(): the Trajectory (SimulationError on failure)."""
+        self.check(problem, settings, options)
+        return self.prepare(problem, settings, options).run()
+
+    def diagnostics(self, trajectory) -> Diagnostics:
+        d = dict(trajectory.diagnostics or {})
+        return Diagnostics(energy_balance=float(d.get("energy_balance", math.nan)),
+                           max_joint_gap=float(d.get("max_joint_gap", math.nan)),
+                           wall_seconds=float(d.get("wall_seconds", math.nan)), steps=int(d.get("steps", 0)),
+                           stall_time=d.get("stall_time"), extra=MappingProxyType(d))
+
+
+# ---- the registry ----------------------------------------------------------------------------------
+ENGINES: dict[str, Engine] = {}
+_LAZY = {"pymunk": ("activerod.multibody.pymunk_channel", "PymunkEngine"),
+         "mujoco": ("activerod.multibody.mujoco_plane", "MujocoEngine")}
+
+
+def register(engine: Engine) -> Engine:
+    """Add an engine to the registry (its name must be new unless it replaces the same class)."""
+    if not engine.name or not engine.kinds or engine.Options is None:
+        raise ValueError("an engine needs a name, the problem kinds it runs and an Options dataclass")
+    ENGINES[engine.name] = engine
+    return engine
+
+
+def unregister(name: str) -> None:
+    ENGINES.pop(name, None)
+
+
+def _load_builtin(name):
+    import importlib
+    mod, cls = _LAZY[name]
+    if name not in ENGINES:
+        register(getattr(importlib.import_module(mod), cls)())
+
+
+def engine_names() -> tuple:
+    """Registered engine names (the built-in ones first)."""
+    return tuple(dict.fromkeys(list(_LAZY) + list(ENGINES)))
+
+
+def get_engine(name: str) -> Engine:
+    if name in _LAZY:
+        _load_builtin(name)
+    try:
+        return ENGINES[name]
+    except KeyError:
+        raise UnknownEngineError(f"unknown engine {name!r}; engines: {', '.join(engine_names())}") from None
+
+
+def engines_for(kind: str) -> list:
+    return [get_engine(n) for n in engine_names() if kind in get_engine(n).kinds]
+
+
+DEFAULT_ENGINE = {"channel": "pymunk", "free-path": "mujoco"}
+
+
+def default_engine(kind: str) -> str:
+    """The engine a problem kind runs on when none is named."""
+    return DEFAULT_ENGINE[kind]
