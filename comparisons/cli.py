@@ -19,9 +19,12 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 
 EPILOG = "Units are SI throughout. Run `activerod cases` for the case names."
+
+# commands that live in their own modules: each module has add_command(subparsers), which adds
+# its subparser and sets func (and, optionally, a module-level docstring line for --help)
+COMMAND_MODULES = ()
 
 
 class UsageError(Exception):
@@ -73,35 +76,6 @@ def cmd_cases(args):
 
 
 # ---- continuum -------------------------------------------------------------------------------------
-def continuum_output(case, overrides=None, times=None, n_panels=400, n_time=801):
-    """The JSON document of `activerod continuum`."""
-    from .checks import continuum_residuals
-    from .reference import solve_continuum
-    problem = case.problem(overrides)
-    t0 = time.perf_counter()
-    sol = solve_continuum(problem)
-    wall = time.perf_counter() - t0
-    params = case.resolved(overrides)
-    T = sol.t_final
-    tt = np.linspace(0.0, T, n_time)
-    s0, v, _ = sol.sample(tt)
-    snap_t = [t for t in (times if times else case.snapshot_times(overrides)) if t <= T + 1e-12]
-    fields = [sol.fields(min(t, T), n_panels=n_panels) for t in snap_t]
-    out = {"case": case.name, "model": "channel" if case.kind == "channel" else "free-path",
-           "requirement": case.requirement, "params": params, "status": sol.status, "message": sol.message,
-           "time": tt.tolist(), "s0": s0.tolist(), "s0_dot": v.tolist(),
-           "snapshots": [f.to_dict() for f in fields], "wall_time": wall}
-    if case.kind == "free-path":
-        cp = sol.created_path
-        xi = np.linspace(cp.xi_min, cp.xi_max, 2000)
-        pts = cp.point(xi)
-        out["path"] = {"xi": xi.tolist(), "k": cp.k(xi).tolist(), "x": pts[:, 0].tolist(), "y": pts[:, 1].tolist()}
-        dtm = sol.driving_terms
-        out["driving_terms"] = {k: np.asarray(v).tolist() for k, v in dtm.items()}
-    out["residuals"] = continuum_residuals(case, params, sol, fields)
-    return out, sol, fields
-
-
 def cmd_continuum(args):
     from .cases import get_case
     from . import plots
@@ -111,6 +85,7 @@ def cmd_continuum(args):
         overrides["tail"] = args.tail
     if args.perturb is not None:
         overrides["perturb"] = args.perturb
+    from .continuum_output import continuum_output
     out, sol, fields = continuum_output(case, overrides, args.times, n_panels=args.panels)
     if args.out:
         _write_json(args.out, out)
@@ -475,6 +450,9 @@ def build_parser():
     c.add_argument("--jobs", type=_positive_int, default=1, help="parallel runs")
     c.add_argument("--cache", metavar="DIR", help="run cache directory (default .activerod-cache)")
     c.set_defaults(func=cmd_regress)
+    import importlib
+    for mod in COMMAND_MODULES:
+        importlib.import_module(f".{mod}", __package__).add_command(sub)
     return p
 
 
