@@ -1,20 +1,30 @@
-"""On-disk cache of simulation runs, keyed by everything that affects their result.
+"""On-disk cache of simulation runs and report artifacts, keyed by everything that affects them.
 
 The key hashes the run's full specification (case, every parameter, engine, N, layout, dt, horizon,
 options), the versions of numpy, scipy, pymunk and MuJoCo, and a hash of the source of continuum/
-and multibody/. Entries are JSON files written atomically (temporary file + os.replace), so an
-interrupted study resumes and a changed parameter or code never reuses a stale result.
+and multibody/. Each entry is a JSON file {"schema", "key", "sha256", "content"} written atomically
+(temporary file + os.replace). On reading, an entry that cannot be decoded, has the wrong shape,
+fails its checksum or carries another key is reported in one line, moved to DIR/quarantine/ and
+treated as a miss; an unwritable cache directory is reported once and the study goes on without it.
 """
 from __future__ import annotations
 
 import hashlib
 import json
 import os
+import shutil
+import sys
 import tempfile
+import time
 from functools import lru_cache
 from pathlib import Path
 
 DEFAULT_DIR = ".activerod-cache"
+SCHEMA = 2               # version of the entry layout above; an entry of another version is set aside
+QUARANTINE = "quarantine"
+# the fields a content must carry, by kind of entry: a run result or a report artifact
+REQUIRED = {"run": {"status": str}, "artifact": {"doc": (dict, type(None)), "files": dict}}
+VOLATILE = ("cached",)   # added to a result after it is read: not part of its content
 
 
 @lru_cache(maxsize=None)
@@ -63,48 +73,214 @@ def run_key(spec: dict) -> str:
     return hashlib.sha256(payload.encode()).hexdigest()
 
 
+def artifact_key(kind: str, payload) -> str:
+    """Key of a post-processed artifact (a study's tables and figures, a continuum check): its
+    inputs, the library versions and the source of all three packages. Give the runs it uses by
+    content_checksum(result), so that a changed run entry changes the artifact's key."""
+    text = json.dumps({"kind": kind, "payload": payload, "versions": versions(),
+                       "code": code_version(("continuum", "multibody", "comparisons"))},
+                      sort_keys=True, default=repr)
+    return "a" + hashlib.sha256(text.encode()).hexdigest()[1:]
+
+
+def _canonical(value) -> bytes:
+    return json.dumps(value, sort_keys=True, separators=(",", ":")).encode()
+
+
+def _as_read_back(value):
+    """value as it reads back from JSON (tuples as lists, non-string keys as strings)."""
+    if isinstance(value, dict):
+        value = {k: v for k, v in value.items() if k not in VOLATILE}
+    return json.loads(json.dumps(value))
+
+
+def content_checksum(result: dict) -> str:
+    """sha256 of a cached value's content (a run result as run_specs returns it, the fields it
+    gains on reading left out): the same for a fresh result and for its copy read back."""
+    return hashlib.sha256(_canonical(_as_read_back(result))).hexdigest()
+
+
+def kind_of(content) -> str | None:
+    """'run' or 'artifact' by the fields the content carries; None when it has neither shape."""
+    if not isinstance(content, dict):
+        return None
+    for kind, fields in REQUIRED.items():
+        if all(isinstance(content.get(name), typ) for name, typ in fields.items()):
+            return kind
+    return None
+
+
+class BadEntry(Exception):
+    """A cache entry that cannot be trusted; the message says why. older=True: an entry of an
+    earlier layout (no envelope, or another schema), not a damaged one."""
+
+    def __init__(self, msg, older=False):
+        super().__init__(msg)
+        self.older = older
+
+
+def decode_entry(raw: bytes, key: str):
+    """The content of an entry file's bytes, or BadEntry saying what is wrong with it."""
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise BadEntry(f"not UTF-8 text (byte {exc.start})") from None
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise BadEntry(f"not JSON ({exc.msg} at line {exc.lineno} column {exc.colno})") from None
+    if not isinstance(doc, dict) or not {"schema", "key", "sha256", "content"} <= set(doc):
+        raise BadEntry(f"not a cache entry (a JSON {type(doc).__name__} without schema, key, sha256, content)",
+                       older=kind_of(doc) is not None)
+    if doc["schema"] != SCHEMA:
+        raise BadEntry(f"schema {doc['schema']!r}, expected {SCHEMA}", older=True)
+    if doc["key"] != key:
+        raise BadEntry(f"belongs to key {str(doc['key'])[:16]}..., not to its file name's")
+    content = doc["content"]
+    if content_checksum(content) != doc["sha256"]:
+        raise BadEntry("content does not match its sha256 checksum (changed after it was written)")
+    if not isinstance(content, dict):
+        raise BadEntry(f"content is a JSON {type(content).__name__}, expected an object")
+    if kind_of(content) is None:
+        raise BadEntry("content is neither a run result (a 'status') nor an artifact ('doc' and 'files')")
+    return content
+
+
+def _say(msg: str) -> None:
+    print(f"activerod: warning: {msg}", file=sys.stderr)
+
+
 class RunCache:
-    """A directory of cached runs. disabled=True turns it into a no-op."""
+    """A directory of cached runs and artifacts. disabled=True turns it into a no-op.
+
+    get() returns None on a miss, and on an untrusted entry (reported, set aside). put() on a
+    directory that cannot be written warns once and stops writing; the caller carries on."""
 
     def __init__(self, directory: str | os.PathLike | None = None, disabled: bool = False):
         self.dir = Path(directory or os.environ.get("ACTIVEROD_CACHE", DEFAULT_DIR))
         self.disabled = disabled
+        self.unwritable = None      # the reason, once a write has failed
+        self.set_aside = []         # (path, reason, where it went, older) of the entries moved aside
 
     def _path(self, key: str) -> Path:
         return self.dir / key[:2] / f"{key}.json"
+
+    def _unusable(self, exc: OSError) -> None:
+        if self.unwritable is None:
+            self.unwritable = exc.strerror or str(exc)
+            _say(f"cache {self.dir} cannot be used ({self.unwritable}); going on without it")
 
     def get(self, key: str):
         if self.disabled:
             return None
         p = self._path(key)
         try:
-            with open(p) as fh:
-                return json.load(fh)
-        except (FileNotFoundError, json.JSONDecodeError):
+            raw = p.read_bytes()
+        except FileNotFoundError:
+            return None
+        except OSError as exc:      # NotADirectoryError, PermissionError, IsADirectoryError ...
+            if isinstance(exc, NotADirectoryError) or self.unwritable is not None:
+                self._unusable(exc)
+            else:
+                _say(f"cache entry {p} cannot be read ({exc.strerror or exc}); recomputing it")
+            return None
+        try:
+            return decode_entry(raw, key)
+        except BadEntry as exc:
+            # entries of an earlier layout are set aside like damaged ones, but said once, not per entry
+            older = exc.older and any(o for *_, o in self.set_aside)
+            self.quarantine(p, str(exc) + ("; further entries of an earlier layout are set aside without a word"
+                                           if exc.older else ""), quiet=older, older=exc.older)
             return None
 
-    def put(self, key: str, value: dict) -> None:
-        if self.disabled:
-            return
+    def quarantine(self, path: Path, reason: str, quiet: bool = False, older: bool = False) -> Path | None:
+        """Move an untrusted entry to DIR/quarantine/ (never deleted) and say so in one line."""
+        stamp = f"{time.strftime('%Y%m%dT%H%M%S')}.{os.getpid()}.{len(self.set_aside)}"
+        dest = self.dir / QUARANTINE / f"{path.stem}.{stamp}.bad"
+        try:
+            dest.parent.mkdir(parents=True, exist_ok=True)
+            shutil.move(str(path), str(dest))
+        except OSError as exc:
+            _say(f"cache entry {path} is unusable ({reason}); it could not be moved aside "
+                 f"({exc.strerror or exc}); recomputing it")
+            dest = None
+        else:
+            if not quiet:
+                _say(f"cache entry {path} is unusable ({reason}); moved to {dest}; recomputing it")
+        self.set_aside.append((str(path), reason, str(dest) if dest else None, older))
+        return dest
+
+    def put(self, key: str, value: dict) -> str | None:
+        """Store value under key; returns its content checksum (None when nothing was stored)."""
+        if self.disabled or self.unwritable is not None:
+            return None
+        content = _as_read_back(value)
+        digest = hashlib.sha256(_canonical(content)).hexdigest()
+        entry = {"schema": SCHEMA, "key": key, "sha256": digest, "content": content}
         p = self._path(key)
-        p.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=p.parent, prefix=".tmp-", suffix=".json")
+        try:
+            p.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=p.parent, prefix=".tmp-", suffix=".json")
+        except OSError as exc:
+            self._unusable(exc)
+            return None
         try:
             with os.fdopen(fd, "w") as fh:
-                json.dump(value, fh)
+                fh.write(_canonical(entry).decode())
             os.replace(tmp, p)
-        except BaseException:
+        except OSError as exc:
+            self._unusable(exc)
+            return None
+        finally:
             try:
                 os.unlink(tmp)
             except FileNotFoundError:
                 pass
-            raise
+        return digest
 
+    # -- inspection and repair (`activerod cache`) ------------------------------------------------
+    def entries(self):
+        """Paths of every entry file (quarantine excluded)."""
+        if not self.dir.is_dir():
+            return []
+        return sorted(p for p in self.dir.glob("??/*.json") if not p.name.startswith(".tmp-"))
 
-def artifact_key(kind: str, payload) -> str:
-    """Key of a post-processed artifact (a study's tables and figures, a continuum check): its
-    inputs, the library versions and the source of all three packages."""
-    text = json.dumps({"kind": kind, "payload": payload, "versions": versions(),
-                       "code": code_version(("continuum", "multibody", "comparisons"))},
-                      sort_keys=True, default=repr)
-    return "a" + hashlib.sha256(text.encode()).hexdigest()[1:]
+    def verify(self) -> dict:
+        """Read every entry; untrusted ones are set aside. Returns counts by kind and the bad ones."""
+        out = {"run": 0, "artifact": 0, "bad": []}
+        for p in self.entries():
+            try:
+                content = decode_entry(p.read_bytes(), p.stem)
+            except BadEntry as exc:
+                self.quarantine(p, str(exc))
+                out["bad"].append(str(p))
+                continue
+            except OSError as exc:
+                out["bad"].append(str(p))
+                _say(f"cache entry {p} cannot be read ({exc.strerror or exc})")
+                continue
+            out[kind_of(content)] += 1
+        return out
+
+    def info(self) -> dict:
+        files = self.entries()
+        q = sorted((self.dir / QUARANTINE).glob("*.bad")) if (self.dir / QUARANTINE).is_dir() else []
+        return {"directory": str(self.dir.resolve()), "exists": self.dir.is_dir(), "schema": SCHEMA,
+                "entries": len(files),
+                "bytes": sum(p.stat().st_size for p in files), "quarantined": len(q)}
+
+    def clear(self, quarantine: bool = False) -> int:
+        """Delete every entry (and, with quarantine=True, the set-aside ones); returns how many."""
+        n = 0
+        for p in self.entries():
+            p.unlink()
+            n += 1
+        for d in self.dir.glob("??"):
+            if d.is_dir() and not any(d.iterdir()):
+                d.rmdir()
+        qdir = self.dir / QUARANTINE
+        if quarantine and qdir.is_dir():
+            for p in qdir.glob("*.bad"):
+                p.unlink()
+                n += 1
+        return n

@@ -7,8 +7,10 @@
   activerod validate [--quick]            every study, checked, with an HTML report
   activerod regress [--update]            check (or rewrite) the quick-tier regression baselines
   activerod sweep CASE --engine E --grid  a parameter grid, one table
+  activerod cache verify|clear|info       inspect and repair the run cache
 
-Exit status: 0 success, 1 a requirement or run failed, 2 usage or parameter error.
+Exit status: 0 success (a stall is an outcome, not a failure), 1 a requirement or run failed or a
+result could not be written, 2 a usage or parameter error (one line; --debug shows the traceback).
 """
 from __future__ import annotations
 
@@ -31,27 +33,99 @@ class UsageError(Exception):
     pass
 
 
-def _parse_sets(items) -> dict:
+def _number(name, v, kind=float, where="--set"):
+    """v as a number of the parameter's type, or a one-line UsageError."""
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        raise UsageError(f"{where} {name}={v}: {name} must be a number") from None
+    if kind is int:
+        if not (math.isfinite(x) and x == int(x)):
+            raise UsageError(f"{where} {name}={v}: {name} must be an integer")
+        return int(x)
+    return x
+
+
+def _parse_sets(items, case=None, where="--set") -> dict:
+    """NAME=VALUE pairs; with a case, a value of a numeric parameter must be a number."""
     out = {}
     for it in items or ():
         if "=" not in it:
             raise UsageError(f"--set expects NAME=VALUE, got {it!r}")
-        k, v = it.split("=", 1)
-        try:
-            out[k.strip()] = float(v)
-        except ValueError:
-            out[k.strip()] = v.strip()
+        k, v = (x.strip() for x in it.split("=", 1))
+        default = case.params.get(k) if case is not None else None
+        if isinstance(default, bool) or (case is not None and k in case.params and
+                                         not isinstance(default, (int, float))):
+            out[k] = v
+        elif isinstance(default, (int, float)):
+            out[k] = _number(k, v, int if isinstance(default, int) else float, where)
+        else:
+            try:
+                out[k] = float(v)
+            except ValueError:
+                out[k] = v
+    if case is not None:
+        case.resolved(out)      # unknown names: ParameterError naming the known ones
     return out
 
 
-def _write_json(path, data):
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
+
+
+def _check_outputs(args, *names):
+    """--out, --plot (and the like) created and tested for writability before any run; a figure
+    needs a known suffix (matplotlib would otherwise write to another name than the one checked)."""
+    from .outputs import ensure_writable_file
+    for name in names:
+        path = getattr(args, name, None)
+        if path and name == "plot" and Path(path).suffix.lower() not in FIGURE_SUFFIXES:
+            raise UsageError(f"--plot {path}: a figure file must end in {', '.join(FIGURE_SUFFIXES)}")
+        if path:
+            ensure_writable_file(path)
+
+
+def _write_json(path, data) -> bool:
+    from .outputs import write_or_report
     from .study import jsonable
-    p = Path(path)
-    if p.parent and not p.parent.exists():
-        p.parent.mkdir(parents=True, exist_ok=True)
-    with open(p, "w") as fh:
-        json.dump(jsonable(data), fh, indent=1)
-    print(f"wrote {p}", file=sys.stderr)
+
+    def write(p):
+        with open(p, "w") as fh:
+            json.dump(jsonable(data), fh, indent=1)
+    return write_or_report(path, write, "the JSON")
+
+
+def _draw(path, draw, what="the figure") -> bool:
+    """Draw a figure after the results are printed; a failure is one line, not a lost result."""
+    from .outputs import write_or_report
+    try:
+        return write_or_report(path, draw, what)
+    except Exception as exc:   # a drawing error must not hide the printed results
+        print(f"activerod: error: could not draw {what} {path}: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return False
+
+
+def _check_specs(specs):
+    """Every spec checked by its engine before any run (N < 2, unknown layout or option, a time
+    step beyond the stability limit): a ParameterError here is a usage error, exit 2."""
+    from .study import check_spec
+    seen = set()
+    for spec in specs:
+        k = (spec["engine"], spec["links"], spec["layout"], spec["dt"], json.dumps(spec["options"], sort_keys=True,
+                                                                              default=repr),
+             json.dumps(spec["overrides"], sort_keys=True, default=repr), spec["t_end"])
+        if k not in seen:
+            seen.add(k)
+            check_spec(spec)
+
+
+def _executor(args):
+    from .executors import make_executor
+    return make_executor(args.jobs, args.scheduler, getattr(args, "connect_timeout", None))
+
+
+def _cache(args):
+    from .cache import RunCache
+    return RunCache(args.cache, disabled=getattr(args, "no_cache", False))
 
 
 # ---- cases -----------------------------------------------------------------------------------------
@@ -76,31 +150,51 @@ def cmd_cases(args):
 
 
 # ---- continuum -------------------------------------------------------------------------------------
+def _check_times(times, horizon):
+    bad = [t for t in times or () if not (math.isfinite(t) and 0.0 <= t <= horizon * (1 + 1e-12))]
+    if bad:
+        raise UsageError(f"--times {' '.join(f'{t:g}' for t in bad)}: outside the solved interval "
+                         f"[0, {horizon:g}] s (set the horizon with --set t_end=T)")
+
+
 def cmd_continuum(args):
     from .cases import get_case
     from . import plots
     case = get_case(args.case)
-    overrides = _parse_sets(args.set)
+    overrides = _parse_sets(args.set, case)
     if args.tail:
         overrides["tail"] = args.tail
     if args.perturb is not None:
         overrides["perturb"] = args.perturb
+    _check_times(args.times, case.resolved(overrides)["t_end"])
+    _check_outputs(args, "out", "plot")
     from .continuum_output import continuum_output
     out, sol, fields = continuum_output(case, overrides, args.times, n_panels=args.panels)
-    if args.out:
-        _write_json(args.out, out)
-    if args.plot:
-        problem = case.problem(overrides)
-        plots.plot_snapshots(fields, f"{case.name}: {case.title} (continuum)", args.plot,
-                             problem.rod.L, channel_xy_fn=plots.channel_walls(problem))
-        print(f"wrote {args.plot}", file=sys.stderr)
     res = out["residuals"]
     print(f"{case.name}: {sol.status} ({sol.message}); solve {out['wall_time']:.3f} s")
-    for k, v in res.items():
-        print(f"  {k}: {v:.3e}" if isinstance(v, float) else f"  {k}: {v}")
+    dropped = [t for t in args.times or () if t > sol.t_final * (1 + 1e-9)]
+    if dropped:
+        print(f"  no snapshot at t = {', '.join(f'{t:g}' for t in dropped)} s: the solution ends at "
+              f"t = {sol.t_final:.6g} s ({sol.status})")
+    if not fields:
+        print("  no snapshot within the solution: field residuals not computed")
+    else:
+        for k, v in res.items():
+            print(f"  {k}: {v:.3e}" if isinstance(v, float) else f"  {k}: {v}")
+    from .continuum_output import budget_lines
+    for line in budget_lines(out):
+        print(line)
+    ok = True
+    if args.out:
+        ok &= _write_json(args.out, out)
+    if args.plot and fields:
+        problem = case.problem(overrides)
+        ok &= _draw(args.plot, lambda p: plots.plot_snapshots(
+            fields, f"{case.name}: {case.title} (continuum)", p, problem.rod.L,
+            channel_xy_fn=plots.channel_walls(problem)))
     if not args.out and not args.plot:
         print("(use --out FILE.json for the data, --plot FILE.png for the figure)")
-    return 0 if sol.status in ("completed", "target") else 1
+    return 1 if not ok else (0 if sol.status in ("completed", "target", "stalled") else 1)
 
 
 # ---- simulate --------------------------------------------------------------------------------------
@@ -133,9 +227,11 @@ def cmd_simulate(args):
     eng = _engine(args, case)
     engine = eng.name
     args.layout = args.layout or eng.default_layout
-    overrides = _parse_sets(args.set)
+    overrides = _parse_sets(args.set, case)
     spec = make_spec(case, engine, args.links, args.layout, "full", args.dt, overrides,
                      _engine_options(args, case), args.t_end)
+    _check_specs([spec])
+    _check_outputs(args, "out", "plot")
     t0 = time.perf_counter()
     try:
         traj = simulate_spec(spec, progress=True)
@@ -150,6 +246,14 @@ def cmd_simulate(args):
                   "trajectory": partial.to_dict() if partial is not None else None}
     result["wall"] = time.perf_counter() - t0
     metrics = run_metrics(case, spec, result) if result["trajectory"] else {}
+    # the summary first: a file that cannot be written afterwards loses nothing
+    print(f"{case.name} [{engine}, N={args.links}, {args.layout}]: {result['status']} "
+          f"{('- ' + result['message']) if result['message'] else ''} ({result['wall']:.1f} s)")
+    for k, v in metrics.items():
+        if isinstance(v, float) and k not in ("wall", "cpu"):
+            print(f"  {k}: {v:.4g}")
+    for name, why in (metrics.get("metric_errors") or {}).items():
+        print(f"  not computed: {name}: {why}")
     doc = dict(result["trajectory"] or {})
     doc.update({"case": case.name, "engine": engine, "links": args.links, "layout": args.layout,
                 "status": result["status"], "message": result["message"], "metrics": metrics,
@@ -159,39 +263,55 @@ def cmd_simulate(args):
     doc["options"] = spec["options"]
     if "channel" in spec["options"]:
         doc["channel"] = spec["options"]["channel"]
+    ok = True
     if args.out:
-        _write_json(args.out, doc)
+        ok &= _write_json(args.out, doc)
     if args.plot and result["trajectory"]:
-        traj = Trajectory.from_dict(result["trajectory"])
-        ref = reference(case, overrides, spec["t_end"])
-        fl = [ref.fields(min(s.t, ref.t_final)) for s in traj.snapshots]
-        pr = case.problem(overrides)
-        plots.plot_snapshots(fl, f"{case.name}: continuum (shaded, red) and {engine} chain N = {args.links} "
-                             f"(blue)", args.plot, pr.rod.L, channel_xy_fn=plots.channel_walls(pr),
-                             chain_snaps=traj.snapshots, chain_label=f"chain N={args.links}")
-        print(f"wrote {args.plot}", file=sys.stderr)
-    print(f"{case.name} [{engine}, N={args.links}, {args.layout}]: {result['status']} "
-          f"{('- ' + result['message']) if result['message'] else ''} ({result['wall']:.1f} s)")
-    for k, v in metrics.items():
-        if isinstance(v, float) and k not in ("wall", "cpu"):
-            print(f"  {k}: {v:.4g}")
-    return 0 if result["status"] == "completed" else 1
+        def draw(path):
+            # the figure of one run: snapshots of the chain over the continuum's
+            traj = Trajectory.from_dict(result["trajectory"])
+            ref = reference(case, overrides, spec["t_end"])
+            fl = [ref.fields(min(s.t, ref.t_final)) for s in traj.snapshots]
+            pr = case.problem(overrides)
+            plots.plot_snapshots(fl, f"{case.name}: continuum (shaded, red) and {engine} chain N = {args.links} "
+                                 f"(blue)", path, pr.rod.L, channel_xy_fn=plots.channel_walls(pr),
+                                 chain_snaps=traj.snapshots, chain_label=f"chain N={args.links}")
+        ok &= _draw(args.plot, draw)
+    # a stall is a physical outcome (exit 0); a failed run (NaN, drift, engine error) is 1
+    return 0 if ok and result["status"] != "failed" else 1
 
 
 # ---- converge --------------------------------------------------------------------------------------
-def print_summary(summary, file=sys.stdout):
+def _requirement_text(req):
+    """The study's requirement line, as a string or as the summary's requirement object."""
+    if isinstance(req, dict):
+        text = req.get("text") or req.get("statement") or req.get("requirement") or ""
+        return f"{text} [{req['status']}]" if req.get("status") else text
+    return str(req)
+
+
+def _check_tag(c):
+    if c.get("passed") is None or c.get("ran") is False:
+        return "NOT RUN"
+    if c.get("goal"):
+        return "GOAL " + ("MET" if c["passed"] else "MISSED")
+    return ("FINDING " if c.get("finding") else "") + ("PASS" if c["passed"] else "FAIL")
+
+
+def print_summary(summary, file=None):
     """One table per layout: a row per metric, a column per N, then the fitted order and local orders."""
+    file = file or sys.stdout
     print(f"{summary['case']} [{summary['engine']}, {summary['tier']}, horizon {summary['horizon']:.3g} s]",
           file=file)
-    print(f"  requirement: {summary['requirement']}", file=file)
-    fmt = lambda v: "nan" if v is None or not math.isfinite(v) else f"{v:.4g}"
+    print(f"  requirement: {_requirement_text(summary['requirement'])}", file=file)
+    fmt = lambda v: "nan" if v is None or not isinstance(v, (int, float)) or not math.isfinite(v) else f"{v:.4g}"
     for lay, d in summary["layouts"].items():
         N = d["links"]
         print(f"  layout {lay}:", file=file)
         print("    " + "metric".ljust(30) + "".join(f"N={n}".rjust(11) for n in N) + "      order  local orders",
               file=file)
         for name, e in d["errors"].items():
-            o = d["order"].get(name, {})
+            o = d["order"].get(name, {}) or {}
             order = fmt(o.get("order")) if o else "-"
             local = ", ".join(fmt(x) for x in o.get("local", [])) if o else ""
             print("    " + name[:30].ljust(30) + "".join(fmt(v).rjust(11) for v in e) + order.rjust(11) +
@@ -205,118 +325,212 @@ def print_summary(summary, file=sys.stdout):
         for q, r in d["richardson"].items():
             if r and r.get("limit") is not None:
                 print(f"    Richardson {q}: limit {r['limit']:.6g} (order {r['order']:.2f}, N = {r['from']})", file=file)
+            elif r and (r.get("note") or r.get("reason")):
+                print(f"    Richardson {q}: withheld ({r.get('note') or r.get('reason')})", file=file)
         for n, msg, st in zip(N, d["messages"], d["status"]):
             if msg and st != "completed":
                 print(f"    N={n}: {msg}", file=file)
     for c in summary["checks"]:
-        tag = ("GOAL " + ("MET" if c["passed"] else "MISSED")) if c.get("goal") else \
-            (("FINDING " if c.get("finding") else "") + ("PASS" if c["passed"] else "FAIL"))
-        print(f"  [{tag}] {c['text']} ({c['layout']}): {c['detail']}", file=file)
+        needs = f" ({c['needs']})" if c.get("passed") is None and c.get("needs") else ""
+        text = c.get("text") or c.get("statement", "")
+        print(f"  [{_check_tag(c)}] {text} ({c.get('layout', '-')}): {c.get('detail') or ''}{needs}", file=file)
 
 
-def cmd_converge(args):
-    from .cache import RunCache
-    from .cases import get_case
-    from .executors import make_executor
-    from .study import run_study
-    from . import plots
-    case = get_case(args.case)
-    engine = _engine(args, case).name
-    overrides = _parse_sets(args.set)
-    ex = make_executor(args.jobs, args.scheduler)
-    try:
-        summary = run_study(case, engine, tier=args.tier, links=args.links, layouts=args.layout, dt=args.dt,
-                            overrides=overrides, options=_engine_options(args, case), t_end=args.t_end,
-                            cache=RunCache(args.cache, disabled=args.no_cache), executor=ex, progress=True,
-                            floors=not args.no_floors)
-    finally:
-        ex.close()
-    print_summary(summary)
-    if args.out:
-        _write_json(args.out, summary)
-    if args.plot:
-        plots.plot_convergence(summary, args.plot)
-        print(f"wrote {args.plot}", file=sys.stderr)
+def study_exit_status(summary) -> int:
+    """1 when a run failed or the requirement failed; a requirement that is only partly checked
+    (the N the user asked for do not allow every check) is not a failure."""
     failed = any(d["failed"] for d in summary["layouts"].values())
+    req = summary.get("requirement")
+    if isinstance(req, dict) and "status" in req:
+        return 1 if failed or req["status"] == "fail" else 0
     return 0 if summary["passed"] and not failed else 1
 
 
+def cmd_converge(args):
+    from .cases import get_case
+    from .study import run_study, study_specs
+    from . import plots
+    case = get_case(args.case)
+    engine = _engine(args, case).name
+    overrides = _parse_sets(args.set, case)
+    options = _engine_options(args, case)
+    _check_specs(study_specs(case, engine, args.tier, args.links, args.layout, args.dt, overrides, options,
+                             args.t_end))
+    _check_outputs(args, "out", "plot")
+    ex = _executor(args)
+    try:
+        summary = run_study(case, engine, tier=args.tier, links=args.links, layouts=args.layout, dt=args.dt,
+                            overrides=overrides, options=options, t_end=args.t_end,
+                            cache=_cache(args), executor=ex, progress=True, floors=not args.no_floors)
+    finally:
+        ex.close()
+    print_summary(summary)
+    ok = True
+    if args.out:
+        ok &= _write_json(args.out, summary)
+    if args.plot:
+        ok &= _draw(args.plot, lambda p: plots.plot_convergence(summary, p))
+    return study_exit_status(summary) or (0 if ok else 1)
+
+
 # ---- sweep -----------------------------------------------------------------------------------------
+SWEEP_ENGINE_KEYS = ("links", "dt", "layout", "channel", "friction", "c_lat")
+SWEEP_ID_COLUMNS = ("case", "engine", "layout", "links")
+
+
+def _parse_grid(args, case) -> dict:
+    """--grid NAME=v1,v2,...: values parsed (and checked) by what they set."""
+    grid = {}
+    for g in args.grid:
+        if "=" not in g:
+            raise UsageError(f"--grid expects NAME=v1,v2,..., got {g!r}")
+        k, vs = (x.strip() for x in g.split("=", 1))
+        vals = [v.strip() for v in vs.split(",") if v.strip()]
+        if not vals:
+            raise UsageError(f"--grid {g}: no values")
+        if k == "links":
+            grid[k] = [_number(k, v, int, "--grid") for v in vals]
+        elif k in ("dt", "c_lat"):
+            grid[k] = [_number(k, v, float, "--grid") for v in vals]
+        elif k in SWEEP_ENGINE_KEYS:
+            grid[k] = vals
+        else:
+            grid[k] = [_parse_sets([f"{k}={v}"], case, "--grid")[k] for v in vals]
+    if "links" not in grid and args.links is None:
+        raise UsageError("sweep needs --links N, or a grid over links (--grid links=8,16)")
+    return grid
+
+
+def _sweep_row(case, engine, spec, swept, m) -> dict:
+    """One table row: what the run is, every swept value, its status, then each metric by name."""
+    row = dict(zip(SWEEP_ID_COLUMNS, (case.name, engine, spec["layout"], spec["links"])))
+    row.update({k: v for k, v in swept.items() if k not in row})
+    row["status"] = m["status"]
+    timing = ("wall", "cpu", "cached")          # after the metrics: how the run went, not what it gave
+    for k, v in [(k, v) for k, v in m.items() if k not in timing] + [(k, m.get(k)) for k in timing]:
+        if k in ("status", "message", "metric_errors") or isinstance(v, (dict, list)):
+            continue
+        row[k if k not in row else f"{k}_run"] = v
+    msg = m.get("message") or ""
+    errs = "; ".join(f"{k}: {v}" for k, v in (m.get("metric_errors") or {}).items())
+    row["message"] = "; ".join(x for x in (msg, ("not computed: " + errs) if errs else "") if x)
+    return row
+
+
 def cmd_sweep(args):
     import itertools
-    from .cache import RunCache
     from .cases import get_case
-    from .executors import make_executor
     from .study import make_spec, run_metrics, run_specs
     case = get_case(args.case)
     eng = _engine(args, case)
     engine = eng.name
     args.layout = args.layout or eng.default_layout
-    grid = {}
-    for g in args.grid:
-        if "=" not in g:
-            raise UsageError(f"--grid expects NAME=v1,v2,..., got {g!r}")
-        k, vs = g.split("=", 1)
-        grid[k] = [v for v in vs.split(",") if v]
+    base = _parse_sets(args.set, case)
+    grid = _parse_grid(args, case)
     names = list(grid)
-    specs, rows = [], []
-    engine_keys = {"c_lat", "dt", "links", "layout", "channel", "friction"}
+    specs, swept = [], []
     for combo in itertools.product(*[grid[n] for n in names]):
-        ov, opts = {}, _engine_options(args, case)
+        ov, opts = dict(base), _engine_options(args, case)
         N, dt, layout = args.links, args.dt, args.layout
         for k, v in zip(names, combo):
             if k == "links":
-                N = int(v)
+                N = v
             elif k == "dt":
-                dt = float(v)
+                dt = v
             elif k == "layout":
                 layout = v
-            elif k in engine_keys:
-                opts[k] = float(v) if k == "c_lat" else v
+            elif k in SWEEP_ENGINE_KEYS:
+                opts[k] = v
             else:
-                ov.update(_parse_sets([f"{k}={v}"]))
-        case.resolved(ov)
+                ov[k] = v
         specs.append(make_spec(case, engine, N, layout, args.tier, dt, ov, opts, args.t_end))
-        rows.append(dict(zip(names, combo)))
-    ex = make_executor(args.jobs, args.scheduler)
+        swept.append(dict(zip(names, combo)))
+    _check_specs(specs)
+    _check_outputs(args, "out", "plot")
+    ex = _executor(args)
     try:
-        results = run_specs(specs, RunCache(args.cache, disabled=args.no_cache), ex, progress=True, desc="sweep")
+        results = run_specs(specs, _cache(args), ex, progress=True, desc="sweep")
     finally:
         ex.close()
-    table = []
-    for row, spec, res in zip(rows, specs, results):
-        m = run_metrics(case, spec, res)
-        table.append({**row, **{k: v for k, v in m.items() if k not in ("message",)}, "message": m["message"]})
+    table = [_sweep_row(case, engine, spec, sw, run_metrics(case, spec, res))
+             for sw, spec, res in zip(swept, specs, results)]
     cols = list(dict.fromkeys(k for r in table for k in r if k != "message"))
     print("\t".join(cols))
     for r in table:
-        print("\t".join(f"{r.get(c):.4g}" if isinstance(r.get(c), float) else str(r.get(c)) for c in cols))
+        print("\t".join(f"{r.get(c):.4g}" if isinstance(r.get(c), float) else str(r.get(c, "")) for c in cols))
+    for i, r in enumerate(table, 1):
+        if r["message"]:
+            print(f"  row {i}: {r['message']}")
+    doc = {"case": case.name, "engine": engine, "grid": grid, "columns": cols + ["message"], "rows": table}
+    ok = True
     if args.out:
         if args.out.endswith(".csv"):
             import csv
-            with open(args.out, "w", newline="") as fh:
-                w = csv.DictWriter(fh, fieldnames=cols + ["message"])
-                w.writeheader()
-                for r in table:
-                    w.writerow(r)
-            print(f"wrote {args.out}", file=sys.stderr)
+            from .outputs import write_or_report
+
+            def write(p):
+                with open(p, "w", newline="") as fh:
+                    w = csv.DictWriter(fh, fieldnames=cols + ["message"])
+                    w.writeheader()
+                    for r in table:
+                        w.writerow(r)
+            ok &= write_or_report(args.out, write, "the table")
         else:
-            _write_json(args.out, {"case": case.name, "engine": engine, "grid": grid, "rows": table})
-    return 0 if all(r["status"] != "failed" for r in table) else 1
+            ok &= _write_json(args.out, doc)
+    if args.plot:
+        # CALL SITE of the sweep figure: plots.plot_sweep(doc, path) draws the table above
+        from . import plots
+        draw = getattr(plots, "plot_sweep", None)
+        if draw is None:
+            print(f"activerod: error: this version cannot draw a sweep figure; {args.plot} not written",
+                  file=sys.stderr)
+            ok = False
+        else:
+            ok &= _draw(args.plot, lambda p: draw(doc, p))
+    return 0 if ok and all(r["status"] != "failed" for r in table) else 1
 
 
 # ---- validate / regress ----------------------------------------------------------------------------
 def cmd_validate(args):
+    from .outputs import ensure_writable_dir
+    ensure_writable_dir(args.out)
+    if args.scheduler:
+        from .executors import check_scheduler
+        check_scheduler(args.scheduler, args.connect_timeout)
     from .report import validate
     return validate(quick=args.quick, out=args.out, jobs=args.jobs, cases=args.cases, engines=args.engines,
                     scheduler=args.scheduler, cache_dir=args.cache, no_cache=args.no_cache)
 
 
 def cmd_regress(args):
-    from .regression import check_baselines, update_baselines
+    from .regression import BASELINE, check_baselines, installed_path, update_baselines
     if args.update:
-        return update_baselines(jobs=args.jobs, cache_dir=args.cache, path=args.baseline)
+        path = Path(args.baseline) if args.baseline else BASELINE
+        if installed_path(path) and not args.force_installed:
+            raise UsageError(f"{path} is inside an installed package: give the source tree's file with "
+                             "--baseline comparisons/baselines/quick.json, or --force-installed")
+        from .outputs import ensure_writable_file
+        ensure_writable_file(path)
+        return update_baselines(jobs=args.jobs, cache_dir=args.cache, path=path)
     return check_baselines(jobs=args.jobs, cache_dir=args.cache, path=args.baseline)
+
+
+def cmd_cache(args):
+    from .cache import RunCache
+    c = RunCache(args.cache)
+    if args.action == "info":
+        for k, v in c.info().items():
+            print(f"{k}: {v}")
+        return 0
+    if args.action == "clear":
+        n = c.clear(quarantine=args.quarantine)
+        print(f"removed {n} entries from {c.dir}")
+        return 0
+    r = c.verify()
+    print(f"{c.dir}: {r['run']} runs and {r['artifact']} artifacts verified; {len(r['bad'])} unusable "
+          f"(moved to {c.dir / 'quarantine'})" if r["bad"] else
+          f"{c.dir}: {r['run']} runs and {r['artifact']} artifacts verified; none unusable")
+    return 1 if r["bad"] else 0
 
 
 # ---- parser ----------------------------------------------------------------------------------------
@@ -345,6 +559,7 @@ def build_parser():
                                 " Validates the continuum theory of snake-like locomotion (Cicconofri & "
                                 "DeSimone 2015) against N-link chains in pymunk and MuJoCo.",
                                 epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--debug", action="store_true", help="show a traceback for errors (anywhere on the line)")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
 
     c = sub.add_parser("cases", help="list the validation cases and their requirements")
@@ -370,16 +585,19 @@ def build_parser():
     c.add_argument("--perturb", type=float, metavar="REL", help="free-path cases: scale s0'(0) by 1 + REL")
     c.set_defaults(func=cmd_continuum)
 
-    def add_engine(sp, links_many=False):
-        from ..multibody.engine import engine_names
+    def add_engine(sp, links_many=False, links_required=True):
+        from ..multibody.engine import engine_names, get_engine
+        kinds = ", ".join(f"{n} ({'/'.join(get_engine(n).kinds)}; layout {get_engine(n).default_layout})"
+                          for n in engine_names())
         sp.add_argument("--engine", choices=engine_names(),
-                        help="pymunk (channel cases) or mujoco (free-path cases); default by case kind")
+                        help=f"the chain simulator: {kinds}; default: the one of the case's kind")
         if links_many:
             sp.add_argument("--links", type=_positive_int, nargs="+", metavar="N", help="numbers of links")
             sp.add_argument("--layout", nargs="+", choices=("uniform", "end-corrected", "tiled"),
                             help="chain layouts (default: the study's)")
         else:
-            sp.add_argument("--links", type=_positive_int, required=True, metavar="N", help="number of links")
+            sp.add_argument("--links", type=_positive_int, required=links_required, metavar="N",
+                            help="number of links" + ("" if links_required else " (unless the grid sweeps links)"))
             sp.add_argument("--layout", choices=("uniform", "end-corrected", "tiled"),
                             help="chain layout: uniform (first order), end-corrected or tiled (second order); "
                                  "default: the engine's")
@@ -405,6 +623,8 @@ def build_parser():
         sp.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask cluster at ADDRESS")
         sp.add_argument("--cache", metavar="DIR", help="run cache directory (default .activerod-cache)")
         sp.add_argument("--no-cache", action="store_true", help="do not read or write the run cache")
+        sp.add_argument("--connect-timeout", type=_positive_float, dest="connect_timeout", default=10.0,
+                        metavar="S", help="seconds to wait for the --scheduler to answer (default 10)")
 
     c = sub.add_parser("converge", help="convergence study over N",
                        description="Run the chain at several N, report errors against the continuum, observed "
@@ -420,7 +640,7 @@ def build_parser():
                        description="Runs every combination of --grid values (case parameters such as EJ or "
                        "zeta, or links, dt, c_lat, layout) and writes one table (CSV or JSON by extension).")
     add_case(c)
-    add_engine(c)
+    add_engine(c, links_required=False)
     c.add_argument("--grid", action="append", required=True, metavar="NAME=v1,v2",
                    help="values of one parameter (repeatable)")
     add_study(c)
@@ -437,19 +657,32 @@ def build_parser():
     c.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask cluster at ADDRESS")
     c.add_argument("--cache", metavar="DIR", help="run cache directory (default .activerod-cache)")
     c.add_argument("--no-cache", action="store_true", help="do not read or write the run cache")
+    c.add_argument("--connect-timeout", type=_positive_float, dest="connect_timeout", default=10.0,
+                   metavar="S", help="seconds to wait for the --scheduler to answer (default 10)")
     c.set_defaults(func=cmd_validate)
 
     c = sub.add_parser("regress", help="check the quick-tier regression baselines",
                        description="Recomputes the quick-tier metrics and compares them with the stored "
                        "baselines within their tolerances; --update rewrites the baselines and prints what "
                        "changed.")
-    c.add_argument("--update", action="store_true", help="rewrite the baselines")
+    c.add_argument("--update", action="store_true", help="rewrite the baselines (and print what changed)")
+    c.add_argument("--force-installed", action="store_true", dest="force_installed",
+                   help="let --update write into an installed package's copy of the baselines")
     c.add_argument("--baseline", metavar="FILE.json",
-                   help="baseline file (default: comparisons/baselines/quick.json of the installed package; "
-                        "give the source tree's file with --update)")
+                   help="baseline file (default: comparisons/baselines/quick.json beside this module, the "
+                        "source tree's in an editable install)")
     c.add_argument("--jobs", type=_positive_int, default=1, help="parallel runs")
     c.add_argument("--cache", metavar="DIR", help="run cache directory (default .activerod-cache)")
     c.set_defaults(func=cmd_regress)
+
+    c = sub.add_parser("cache", help="inspect and repair the run cache",
+                       description="info: what the cache holds; verify: read every entry, move the ones that "
+                       "cannot be trusted (undecodable, wrong shape, failed checksum, another key's) to "
+                       "DIR/quarantine/ (exit 1 when there were any); clear: delete the entries.")
+    c.add_argument("action", choices=("verify", "clear", "info"))
+    c.add_argument("--cache", metavar="DIR", help="run cache directory (default .activerod-cache)")
+    c.add_argument("--quarantine", action="store_true", help="clear: delete the set-aside entries too")
+    c.set_defaults(func=cmd_cache)
     import importlib
     for mod in COMMAND_MODULES:
         importlib.import_module(f".{mod}", __package__).add_command(sub)
@@ -459,6 +692,11 @@ def build_parser():
 def main(argv=None) -> int:
     from ..continuum.rod import ParameterError
     from .cases import UnknownCaseError
+    from .executors import SchedulerError
+    from .outputs import OutputError
+    argv = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in argv
+    argv = [a for a in argv if a != "--debug"]
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
@@ -466,12 +704,26 @@ def main(argv=None) -> int:
         return 2
     try:
         return int(args.func(args) or 0)
-    except (UsageError, UnknownCaseError, ParameterError) as exc:
+    except (UsageError, UnknownCaseError, ParameterError, OutputError, SchedulerError) as exc:
+        if debug:
+            raise
         print(f"activerod: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("activerod: interrupted (finished runs are cached; run again to resume)", file=sys.stderr)
         return 130
+    except OSError as exc:     # a file that could not be read or written after the work was done
+        if debug:
+            raise
+        what = f" {exc.filename}" if exc.filename else ""
+        print(f"activerod: error: could not access{what}: {exc.strerror or exc} (--debug for the traceback)",
+              file=sys.stderr)
+        return 1
+    except Exception as exc:   # not a user error: still one line, the traceback with --debug
+        if debug:
+            raise
+        print(f"activerod: error: {type(exc).__name__}: {exc} (--debug for the traceback)", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":  # pragma: no cover

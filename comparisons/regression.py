@@ -105,6 +105,41 @@ def check_baselines(jobs=1, cache_dir=None, path=None) -> int:
     return 0 if not bad else 1
 
 
+def installed_path(path) -> bool:
+    """True when path lies inside an installed package (site-packages, dist-packages)."""
+    return any(part in ("site-packages", "dist-packages") for part in Path(path).resolve().parts)
+
+
+def _relative_change(a, b) -> float | None:
+    if isinstance(a, (int, float)) and isinstance(b, (int, float)) and not isinstance(a, bool) and \
+            math.isfinite(a) and math.isfinite(b):
+        return abs(b - a) / abs(a) if a else (0.0 if b == a else math.inf)
+    return None
+
+
+def describe_changes(old_values: dict, new_values: dict) -> list:
+    """Lines saying what an update changes: how many values, the largest relative change overall
+    and by metric, the values that appeared, vanished or changed status."""
+    keys = sorted(set(old_values) | set(new_values))
+    changed = [k for k in keys if old_values.get(k, ...) != new_values.get(k, ...)]
+    lines = [f"{len(changed)} of {len(keys)} baseline values change"]
+    by_metric: dict[str, tuple] = {}
+    for k in changed:
+        rel = _relative_change(old_values.get(k), new_values.get(k))
+        metric = k.rsplit("/", 1)[-1]
+        if rel is not None and rel > by_metric.get(metric, (-1.0,))[0]:
+            by_metric[metric] = (rel, k)
+    if by_metric:
+        rel, k = max(by_metric.values())
+        lines.append(f"largest relative change {rel:.3g} ({k}: {old_values[k]:.6g} -> {new_values[k]:.6g})")
+        for metric, (rel, k) in sorted(by_metric.items()):
+            lines.append(f"  {metric}: largest relative change {rel:.3g} at {k}")
+    for k in changed:
+        if _relative_change(old_values.get(k), new_values.get(k)) is None:
+            lines.append(f"  {k}: {old_values.get(k, '(absent)')} -> {new_values.get(k, '(absent)')}")
+    return lines
+
+
 def update_baselines(jobs=1, cache_dir=None, path=None) -> int:
     p = Path(path or BASELINE)
     new = jsonable(values_of(quick_summaries(jobs, cache_dir)))
@@ -112,10 +147,10 @@ def update_baselines(jobs=1, cache_dir=None, path=None) -> int:
     try:
         old = load_baseline(p)
     except FileNotFoundError:
-        pass
+        print(f"no baseline at {p} yet")
     if old is not None:
-        for key, a, b, why in compare(new, old):
-            print(f"  {key}: {a} -> {b} ({why})")
+        for line in describe_changes(old.get("values", {}), new):
+            print(line)
     p.parent.mkdir(parents=True, exist_ok=True)
     from .cache import versions
     with open(p, "w") as fh:

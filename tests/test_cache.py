@@ -1,8 +1,14 @@
-"""The run cache: keys follow every parameter, writes are atomic, a corrupt entry is a miss."""
+"""The run cache: keys follow every parameter, writes are atomic, and an entry that cannot be
+trusted (undecodable, wrong shape, tampered, another key's) is named, set aside and a miss."""
 import json
 import os
 
-from activerod.comparisons.cache import RunCache, code_version, run_key, versions
+import pytest
+
+from activerod.comparisons.cache import (QUARANTINE, SCHEMA, RunCache, code_version, content_checksum,
+                                         run_key, versions)
+
+RUN = {"status": "completed", "message": "", "trajectory": {"s0": [0.1, 0.2]}, "wall": 1.5}
 
 
 def test_key_changes_with_any_parameter():
@@ -25,24 +31,128 @@ def test_put_get_roundtrip_and_atomic_files(tmp_path):
     c = RunCache(tmp_path)
     key = run_key({"a": 1})
     assert c.get(key) is None
-    c.put(key, {"status": "completed", "x": [1, 2]})
-    assert c.get(key) == {"status": "completed", "x": [1, 2]}
+    digest = c.put(key, dict(RUN))
+    assert c.get(key) == RUN
+    entry = json.loads(next(tmp_path.rglob(f"{key}.json")).read_text())
+    assert entry["schema"] == SCHEMA and entry["key"] == key and entry["sha256"] == digest
     leftovers = [p for p in tmp_path.rglob("*") if p.name.startswith(".tmp-")]
     assert leftovers == []
 
 
-def test_corrupt_entry_is_a_miss(tmp_path):
+def test_content_checksum_is_that_of_the_content_not_of_the_reading(tmp_path):
+    c = RunCache(tmp_path)
+    key = run_key({"a": 3})
+    fresh = {**RUN, "cached": False}
+    digest = c.put(key, fresh)
+    back = c.get(key)
+    back["cached"] = True
+    assert content_checksum(fresh) == content_checksum(back) == digest
+    odd = {**RUN, "extra": {2: (1, 2), 10: "x"}}   # int keys and tuples, as JSON reads them back
+    assert c.put(key, odd) == content_checksum(c.get(key)) == content_checksum(odd)
+    moved = json.loads(json.dumps(RUN))
+    moved["trajectory"]["s0"][0] += 0.05
+    assert content_checksum(moved) != digest
+
+
+def _tamper(entry_text):
+    d = json.loads(entry_text)
+    d["content"]["trajectory"]["s0"] = [v + 0.05 for v in d["content"]["trajectory"]["s0"]]
+    return json.dumps(d).encode()
+
+
+def _other_key(entry_text):
+    d = json.loads(entry_text)
+    d["key"] = "0" * 64
+    return json.dumps(d).encode()
+
+
+def _old_schema(entry_text):
+    d = json.loads(entry_text)
+    d["schema"] = 1
+    return json.dumps(d).encode()
+
+
+@pytest.mark.parametrize("garbage, reason", [
+    (lambda t: os.urandom(5000), "not UTF-8"),
+    (lambda t: b'{"truncated": ', "not JSON"),
+    (lambda t: t.encode()[: len(t) // 2], "not JSON"),
+    (lambda t: b'{"garbage": true}', "not a cache entry"),
+    (lambda t: b"[1, 2, 3]", "not a cache entry"),
+    (lambda t: json.dumps(RUN).encode(), "not a cache entry"),     # a bare result, no envelope
+    (_tamper, "does not match its sha256"),
+    (_other_key, "belongs to key"),
+    (_old_schema, "schema 1"),
+])
+def test_untrusted_entry_is_named_set_aside_and_a_miss(tmp_path, capsys, garbage, reason):
     c = RunCache(tmp_path)
     key = run_key({"a": 2})
-    c.put(key, {"ok": True})
+    c.put(key, dict(RUN))
     p = next(tmp_path.rglob(f"{key}.json"))
-    p.write_text('{"truncated": ')
+    bad = garbage(p.read_text())
+    p.write_bytes(bad)
     assert c.get(key) is None
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and str(p) in err and reason in err, err
+    assert not p.exists()
+    kept = list((tmp_path / QUARANTINE).glob("*.bad"))
+    assert len(kept) == 1 and kept[0].read_bytes() == bad         # moved, not deleted
+    c.put(key, dict(RUN))                                           # recomputed and stored again
+    assert c.get(key) == RUN
+
+
+def test_entries_of_an_earlier_layout_are_set_aside_and_said_once(tmp_path, capsys):
+    c = RunCache(tmp_path)
+    keys = [run_key({"old": i}) for i in range(3)]
+    for k in keys:                        # the layout before the envelope: the bare result
+        p = tmp_path / k[:2] / f"{k}.json"
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_text(json.dumps(RUN))
+    assert [c.get(k) for k in keys] == [None] * 3
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "earlier layout" in err
+    assert len(list((tmp_path / QUARANTINE).glob("*.bad"))) == 3
+
+
+def test_entry_of_the_wrong_shape_is_refused_even_with_a_valid_checksum(tmp_path, capsys):
+    c = RunCache(tmp_path)
+    key = run_key({"a": 4})
+    c.put(key, {"garbage": True})
+    assert c.get(key) is None
+    assert "neither a run result" in capsys.readouterr().err
+
+
+def test_unwritable_cache_warns_once_and_stores_nothing(tmp_path, capsys):
+    blocker = tmp_path / "cache"
+    blocker.write_text("a file where the cache directory should be")
+    c = RunCache(blocker)
+    for i in range(3):
+        key = run_key({"i": i})
+        assert c.get(key) is None
+        assert c.put(key, dict(RUN)) is None
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and str(blocker) in err and "going on without it" in err
+    assert blocker.read_text().startswith("a file")
+
+
+def test_verify_info_clear(tmp_path, capsys):
+    c = RunCache(tmp_path)
+    keys = [run_key({"n": i}) for i in range(3)]
+    for k in keys:
+        c.put(k, dict(RUN))
+    c.put("a" + "1" * 63, {"doc": {"x": 1}, "files": {}, "cpu": 0.1})
+    next(tmp_path.rglob(f"{keys[0]}.json")).write_bytes(os.urandom(100))
+    r = c.verify()
+    assert (r["run"], r["artifact"], len(r["bad"])) == (2, 1, 1)
+    assert c.info()["entries"] == 3 and c.info()["quarantined"] == 1
+    assert c.verify()["bad"] == []
+    assert c.clear() == 3
+    assert c.info()["entries"] == 0 and c.info()["quarantined"] == 1
+    assert c.clear(quarantine=True) == 1
 
 
 def test_disabled_cache_stores_nothing(tmp_path):
     c = RunCache(tmp_path, disabled=True)
-    c.put("k" * 64, {"x": 1})
+    c.put("k" * 64, dict(RUN))
     assert c.get("k" * 64) is None
     assert not any(tmp_path.iterdir())
 
@@ -50,6 +160,6 @@ def test_disabled_cache_stores_nothing(tmp_path):
 def test_environment_variable_sets_the_directory(tmp_path, monkeypatch):
     monkeypatch.setenv("ACTIVEROD_CACHE", str(tmp_path / "cachedir"))
     c = RunCache()
-    c.put(run_key({"b": 1}), {"y": 2})
+    c.put(run_key({"b": 1}), dict(RUN))
     assert (tmp_path / "cachedir").is_dir()
     assert os.listdir(tmp_path / "cachedir")

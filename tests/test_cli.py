@@ -76,3 +76,24 @@ def test_console_script_runs():
     assert r.returncode == 0 and "spiral-passive" in r.stdout
     r = subprocess.run(["activerod", "continuum", "nope"], capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and "Traceback" not in r.stderr
+
+
+def test_exit_status_follows_the_requirement_status_not_checks_that_could_not_run():
+    from activerod.comparisons.cli import study_exit_status
+    base = {"layouts": {"uniform": {"failed": []}}, "passed": False}
+    for status, code in (("pass", 0), ("partial", 0), ("not-checked", 0), ("fail", 1)):
+        assert study_exit_status({**base, "requirement": {"statement": "s", "status": status}}) == code, status
+    failed_run = {"layouts": {"uniform": {"failed": [16]}}, "requirement": {"status": "partial"}}
+    assert study_exit_status(failed_run) == 1
+    # a summary without the requirement's status: its "passed"
+    assert study_exit_status({**base, "requirement": "text"}) == 1
+    assert study_exit_status({**base, "requirement": "text", "passed": True}) == 0
+
+
+@pytest.mark.slow
+def test_converge_with_the_users_own_N_does_not_fail_for_N_it_did_not_run(tmp_path, capsys):
+    code = main(["converge", "spiral-passive", "--engine", "pymunk", "--links", "8", "16", "32",
+                 "--cache", str(tmp_path)])
+    out = capsys.readouterr().out
+    assert "[NOT RUN]" in out and "[FAIL]" not in out
+    assert code == 0
