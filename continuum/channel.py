@@ -174,6 +174,98 @@ def _stick_until(F, t0: float, t_end: float, dt: float, gL: float):
     return t_end, 0
 
 
+def _check_channel_args(rod, path, s0_init, s0dot_init, t_end, s0_stop, rtol, stick_max_step, max_evaluations):
+    """Refuse bad arguments of solve_channel (ParameterError, one line)."""
+    require(math.isfinite(t_end) and t_end > 0, "t_end", t_end, "a finite time > 0 s")
+    require(math.isfinite(s0_init), "s0_init", s0_init, "a finite number (m)")
+    require(math.isfinite(s0dot_init), "s0dot_init", s0dot_init, "a finite number (m/s)")
+    require(rtol > 0, "rtol", rtol, "> 0")
+    if stick_max_step is not None:
+        require(stick_max_step > 0, "stick_max_step", stick_max_step, "> 0 s or None")
+    require(isinstance(max_evaluations, int) and max_evaluations > 0, "max_evaluations", max_evaluations,
+            "a positive integer")
+    if s0_stop is not None:
+        require(math.isfinite(s0_stop), "s0_stop", s0_stop, "a finite number (m) or None")
+
+
+def _domain_events(lo: float, hi: float, s0_stop):
+    """Terminal events (name, event) of a sliding segment: leaving [lo, hi], reaching s0_stop."""
+    evs = []
+    if math.isfinite(lo):
+        e = lambda t, y: y[0] - lo
+        e.terminal, e.direction = True, -1
+        evs.append(("left_domain", e))
+    if math.isfinite(hi):
+        e = lambda t, y: hi - y[0]
+        e.terminal, e.direction = True, -1
+        evs.append(("left_domain", e))
+    if s0_stop is not None:
+        e = lambda t, y: y[0] - s0_stop
+        e.terminal, e.direction = True, 0
+        evs.append(("target", e))
+    return evs
+
+
+class _SlidingRhs:
+    """y' = (s0', s0'') of (s0channel) while sliding in direction sigma, with an evaluation budget;
+    last holds the last (t, s0) evaluated, for the budget's message."""
+
+    def __init__(self, cm: ChannelModel, lo: float, hi: float, max_evaluations: int):
+        self.cm, self.lo, self.hi, self.max_evaluations = cm, lo, hi, max_evaluations
+        self.last = [0.0, 0.0]
+
+    def __call__(self, tt, y, sigma):
+        if self.cm.n_evaluations >= self.max_evaluations:
+            raise _BudgetExceeded()
+        self.last[0], self.last[1] = tt, float(y[0])
+        # A trial stage may overshoot the end of the domain before the terminal event is located;
+        # a clamped (continuous) extension lets the step finish, and the event discards what lies beyond.
+        s0c = min(max(float(y[0]), self.lo), self.hi)
+        a = self.cm.acceleration(tt, s0c, float(y[1]), sigma)
+        if not math.isfinite(a):
+            raise SolverError(f"(s0channel) is not finite at t = {tt:.9g} s, s0 = {s0c:.9g} m, "
+                              f"s0' = {float(y[1]):.6g} m/s")
+        return [y[1], a]
+
+    def budget_error(self, path) -> SolverError:
+        tt, s0v = self.last
+        try:
+            k0 = f", tail curvature k(s0) = {float(path.k(np.array([s0v]))[0]):.6g} 1/m"
+        except (ValueError, ArithmeticError):
+            k0 = ""
+        return SolverError(
+            f"channel integration stalled after {self.max_evaluations} evaluations of (s0channel) near "
+            f"t = {tt:.9g} s, s0 = {s0v:.9g} m{k0}: the step size collapsed (the driving force is not "
+            f"resolved to the tolerance, e.g. close to a singularity of the path)")
+
+
+def _slide(rhs: _SlidingRhs, named, t, s0, v, mode, t_end, rtol, atol, max_step):
+    """Integrate one sliding segment from (t, s0, v) in direction mode = +-1 until s0' = 0, an
+    event of named, or t_end. Returns (solve_ivp result, index of the event hit or None)."""
+    path = rhs.cm.path
+    stop = lambda tt, y: y[1]
+    stop.terminal, stop.direction = True, -mode
+    try:
+        sol = solve_ivp(lambda tt, y, sigma=mode: rhs(tt, y, sigma), (t, t_end), [s0, v],
+                        method="DOP853", rtol=rtol, atol=atol, dense_output=True,
+                        events=[stop] + [e for _, e in named], max_step=max_step or (t_end / 50))
+    except PathDomainError as exc:
+        raise SolverError(f"channel integration after t = {t:.6g} s stepped off the path: {exc}") from exc
+    except _BudgetExceeded:
+        raise rhs.budget_error(path) from None
+    if sol.status < 0:
+        raise SolverError(f"channel integration failed at t = {sol.t[-1]:.6g} s, "
+                          f"s0 = {sol.y[0, -1]:.6g} m: {sol.message}")
+    hit = [i for i, te in enumerate(sol.t_events) if len(te)]
+    return sol, (hit[0] if sol.status == 1 and hit else None)
+
+
+def _mode_at_rest(cm: ChannelModel, t: float, s0: float, gL: float) -> int:
+    """Stick (0) while |F| <= gamma L at s0' = 0, else slide in the direction of F (+-1)."""
+    F = cm.force(t, s0, 0.0).total
+    return 0 if abs(F) <= gL else int(np.sign(F))
+
+
 def solve_channel(rod: Rod, path, actuation, s0_init: float, s0dot_init: float, t_end: float,
                   s0_stop: float | None = None, model: str = "full", rtol: float = 1e-11,
                   atol: float | None = None, stick_max_step: float | None = None,
@@ -189,16 +281,7 @@ def solve_channel(rod: Rod, path, actuation, s0_init: float, s0dot_init: float, 
     side is not finite, or if more than max_evaluations evaluations of (s0channel) are needed (the
     step size collapsed, e.g. close to a singularity of the path).
     """
-    require(math.isfinite(t_end) and t_end > 0, "t_end", t_end, "a finite time > 0 s")
-    require(math.isfinite(s0_init), "s0_init", s0_init, "a finite number (m)")
-    require(math.isfinite(s0dot_init), "s0dot_init", s0dot_init, "a finite number (m/s)")
-    require(rtol > 0, "rtol", rtol, "> 0")
-    if stick_max_step is not None:
-        require(stick_max_step > 0, "stick_max_step", stick_max_step, "> 0 s or None")
-    require(isinstance(max_evaluations, int) and max_evaluations > 0, "max_evaluations", max_evaluations,
-            "a positive integer")
-    if s0_stop is not None:
-        require(math.isfinite(s0_stop), "s0_stop", s0_stop, "a finite number (m) or None")
+    _check_channel_args(rod, path, s0_init, s0dot_init, t_end, s0_stop, rtol, stick_max_step, max_evaluations)
     cm = ChannelModel(rod, path, actuation, model=model)
     L, gL = rod.L, rod.gamma * rod.L
     atol = atol if atol is not None else 1e-13 * max(1.0, rod.L)
@@ -207,111 +290,44 @@ def solve_channel(rod: Rod, path, actuation, s0_init: float, s0dot_init: float, 
     if not (lo <= s0_init <= hi):
         raise ParameterError(f"invalid parameter s0_init = {s0_init!r}: the rod [s0, s0+L] must lie on the "
                              f"path's domain [{path.xi_min:g}, {path.xi_max:g}] m")
-
-    def domain_events():
-        evs = []
-        if math.isfinite(lo):
-            e = lambda t, y: y[0] - lo
-            e.terminal, e.direction = True, -1
-            evs.append(("left_domain", e))
-        if math.isfinite(hi):
-            e = lambda t, y: hi - y[0]
-            e.terminal, e.direction = True, -1
-            evs.append(("left_domain", e))
-        if s0_stop is not None:
-            e = lambda t, y: y[0] - s0_stop
-            e.terminal, e.direction = True, 0
-            evs.append(("target", e))
-        return evs
-
-    last = [0.0, float(s0_init)]
-
-    def rhs(tt, y, sigma):
-        if cm.n_evaluations >= max_evaluations:
-            raise _BudgetExceeded()
-        last[0], last[1] = tt, float(y[0])
-        # A trial stage may overshoot the end of the domain before the terminal event is located;
-        # a clamped (continuous) extension lets the step finish, and the event discards what lies beyond.
-        s0c = min(max(float(y[0]), lo), hi)
-        a = cm.acceleration(tt, s0c, float(y[1]), sigma)
-        if not math.isfinite(a):
-            raise SolverError(f"(s0channel) is not finite at t = {tt:.9g} s, s0 = {s0c:.9g} m, "
-                              f"s0' = {float(y[1]):.6g} m/s")
-        return [y[1], a]
-
-    def budget_error(tt, s0v):
-        try:
-            k0 = f", tail curvature k(s0) = {float(path.k(np.array([s0v]))[0]):.6g} 1/m"
-        except (ValueError, ArithmeticError):
-            k0 = ""
-        return SolverError(
-            f"channel integration stalled after {max_evaluations} evaluations of (s0channel) near "
-            f"t = {tt:.9g} s, s0 = {s0v:.9g} m{k0}: the step size collapsed (the driving force is not "
-            f"resolved to the tolerance, e.g. close to a singularity of the path)")
-
+    rhs = _SlidingRhs(cm, lo, hi, max_evaluations)
+    rhs.last[1] = float(s0_init)
     segments, transitions = [], []
     t, s0, v = 0.0, float(s0_init), float(s0dot_init)
-    if v > 0:
-        mode = 1
-    elif v < 0:
-        mode = -1
-    else:
-        F = cm.force(0.0, s0, 0.0).total
-        mode = 0 if abs(F) <= gL else int(np.sign(F))
+    mode = 1 if v > 0 else (-1 if v < 0 else _mode_at_rest(cm, 0.0, s0, gL))
     status, message = "completed", f"reached t_end = {t_end:g} s"
     stick_dt = stick_max_step or t_end / 2000
     short = 0
     while t < t_end:
         if mode != 0:
-            sigma = mode
-            stop = lambda tt, y: y[1]
-            stop.terminal, stop.direction = True, -sigma
-            named = domain_events()
-            try:
-                sol = solve_ivp(lambda tt, y, sigma=sigma: rhs(tt, y, sigma), (t, t_end), [s0, v],
-                                method="DOP853", rtol=rtol, atol=atol, dense_output=True,
-                                events=[stop] + [e for _, e in named], max_step=max_step or (t_end / 50))
-            except PathDomainError as exc:
-                raise SolverError(f"channel integration after t = {t:.6g} s stepped off the path: {exc}") from exc
-            except _BudgetExceeded:
-                raise budget_error(*last) from None
-            if sol.status < 0:
-                raise SolverError(f"channel integration failed at t = {sol.t[-1]:.6g} s, "
-                                  f"s0 = {sol.y[0, -1]:.6g} m: {sol.message}")
+            named = _domain_events(lo, hi, s0_stop)
+            sol, i = _slide(rhs, named, t, s0, v, mode, t_end, rtol, atol, max_step)
             t1 = float(sol.t[-1])
             segments.append(_Segment(t, t1, mode, sol.sol))
             s0, v = float(sol.y[0, -1]), float(sol.y[1, -1])
-            hit = [i for i, te in enumerate(sol.t_events) if len(te)]
-            if sol.status == 1 and hit:
-                i = hit[0]
-                if i >= 1:
-                    status = named[i - 1][0]
-                    message = (f"s0 reached s0_stop = {s0_stop:g} m at t = {t1:.9g} s"
-                               if status == "target" else
-                               f"the rod left the path's domain [{path.xi_min:g}, {path.xi_max:g}] m "
-                               f"at t = {t1:.9g} s (s0 = {s0:.9g} m, s0 + L = {s0 + L:.9g} m)")
-                    break
-                # the sliding speed reached zero: stick, or reverse
-                F = cm.force(t1, s0, 0.0).total
-                new = 0 if abs(F) <= gL else int(np.sign(F))
-                transitions.append((t1, mode, new))
-                short = short + 1 if t1 - t < 1e-12 else 0
-                if short > 20:
-                    raise SolverError(f"stick-slip transitions do not advance at t = {t1:.9g} s")
-                t, v, mode = t1, 0.0, new
-            else:
+            if i is not None and i >= 1:
+                status = named[i - 1][0]
+                message = (f"s0 reached s0_stop = {s0_stop:g} m at t = {t1:.9g} s" if status == "target" else
+                           f"the rod left the path's domain [{path.xi_min:g}, {path.xi_max:g}] m "
+                           f"at t = {t1:.9g} s (s0 = {s0:.9g} m, s0 + L = {s0 + L:.9g} m)")
+                break
+            if i is None:
                 t = t1
+                continue
+            new = _mode_at_rest(cm, t1, s0, gL)        # the sliding speed reached zero: stick, or reverse
+            v = 0.0
         else:
             # Stuck: s0' = 0 while the static friction balances |F| <= gamma L; slip starts when the
             # friction-free driving force F(t) at the fixed s0 crosses +-gamma L. F is scanned with
             # steps of stick_max_step and the crossing refined by brentq.
             t1, new = _stick_until(lambda tt: cm.force(tt, s0, 0.0).total, t, t_end, stick_dt, gL)
             segments.append(_Segment(t, t1, 0, None, s0))
-            if new != 0:
-                transitions.append((t1, 0, new))
-                short = short + 1 if t1 - t < 1e-12 else 0
-                if short > 20:
-                    raise SolverError(f"stick-slip transitions do not advance at t = {t1:.9g} s")
-                mode = new
-            t = t1
+            if new == 0:
+                t = t1
+                continue
+        transitions.append((t1, mode, new))
+        short = short + 1 if t1 - t < 1e-12 else 0
+        if short > 20:
+            raise SolverError(f"stick-slip transitions do not advance at t = {t1:.9g} s")
+        t, mode = t1, new
     return ChannelSolution(cm, segments, status, message, transitions)

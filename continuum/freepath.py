@@ -1,205 +1,32 @@
 """Direct free-path problem of Section 4 (no lateral slip): s0(t) and the path the head creates.
 
 The created curvature is stored against its own arc length xi as cubic Hermite pieces; s0 obeys
-m s0'' = F, F of (s0snake) integrated by parts, advanced by RK4 (or Adams-Bashforth 4) with a fixed
-step; separable actuations (separable_form) take a faster path. SI units; rhoJ = 0 only.
+m s0'' = F, F of (s0snake) integrated by parts, advanced with a fixed step by a method of
+continuum.time_methods (RK4, AB4); separable actuations (continuum.separable) take a faster path.
+SI units; rhoJ = 0 only.
 """
 from __future__ import annotations
 
 import bisect
+import copy
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, is_dataclass, replace
 from types import SimpleNamespace
 
 import numpy as np
 
-from .actuation import AlphaAct, AlphaBend, SumActuation, TravellingWave, Zero
+from .actuation import TravellingWave
 from .channel import SolverError
 from .fields import Fields, reconstruct
 from .numerics import gauss_legendre
 from .paths import Path, PathDomainError, Straight
 from .problems import FreePathProblem
 from .rod import Rod, ParameterError, require, require_finite
+from .separable import SeparableForm, actuation_breakpoints, separable_form   # noqa: F401 (re-exported)
+from .time_methods import FixedStepMethod, get_method
 
 _GL6 = gauss_legendre(6)
 _GL6_PAIRS = tuple(zip(_GL6[0].tolist(), _GL6[1].tolist()))
-
-
-def actuation_breakpoints(actuation) -> list[float]:
-    """Body coordinates where an actuation is less smooth (e.g. L - delta of a steering term).
-
-    Looks for a breakpoints() method, and into the two parts of a sum of actuations.
-    """
-    out = []
-    bp = getattr(actuation, "breakpoints", None)
-    if callable(bp):
-        out.extend(float(b) for b in bp())
-    elif isinstance(actuation, SumActuation):
-        out.extend(actuation_breakpoints(actuation.a))
-        out.extend(actuation_breakpoints(actuation.b))
-    elif getattr(actuation, "delta", None) is not None and getattr(actuation, "L", None) is not None:
-        out.append(float(actuation.L - actuation.delta))
-    return sorted(set(out))
-
-
-# ------------------------------------------------------------------------------------------
-# Separable actuations: alpha_s(s, t) = sum_j c_j(t) phi_j(s) (the solver's fast path)
-# ------------------------------------------------------------------------------------------
-class _TrigForm:
-    """alpha_s = c_0(t) sin(kk s) + c_1(t) cos(kk s): the phase V t/lam enters the coefficients by
-    angle addition, so the basis is evaluated once at fixed quadrature nodes."""
-
-    nb = 2
-
-    def __init__(self, kk: float):
-        self._kk = self.kmax = float(kk)
-
-    def fill_basis(self, s, out):
-        ks = self._kk * s
-        np.sin(ks, out=out[0])
-        np.cos(ks, out=out[1])
-
-    def fill_derivatives(self, s, out):
-        """out[n, j] = d^n phi_j/ds^n at s, n < len(out)."""
-        kk, n = self._kk, np.arange(len(out))
-        ks = kk * s
-        cycle = np.stack([np.sin(ks), np.cos(ks), -np.sin(ks), -np.cos(ks)])   # d^n sin(x)/dx^n, n mod 4
-        f = (kk ** n.astype(float))[:, None]
-        out[:, 0] = f * cycle[n % 4]
-        out[:, 1] = f * cycle[(n + 1) % 4]
-
-
-class _AlphaActForm(_TrigForm):
-    """alpha_act = c cos(phi), phi = (s + V t)/lam + phase0 (alphaact)."""
-
-    def __init__(self, act, L):
-        super().__init__(1.0 / act.lam)
-        self.c, self.lam, self.V, self.phase0, self.L = act.c, act.lam, act.V, act.phase0, float(L)
-
-    def evaluate(self, T):
-        # alpha_s = -(c/lam) sin(s/lam + B) = -(c/lam) [sin(s/lam) cos B + cos(s/lam) sin B]
-        c, lam, V, ph = self.c, self.lam, self.V, self.phase0
-        B = V * T / lam + ph
-        g = -c / lam
-        p0, pL = (0.0 + V * T) / lam + ph, (self.L + V * T) / lam + ph   # as AlphaAct.phi
-        return (np.stack([g * np.cos(B), g * np.sin(B)], axis=1), c * np.cos(p0), c * np.cos(pL),
-                V * (-c * np.sin(pL) / lam))
-
-
-class _AlphaBendForm(_AlphaActForm):
-    """alpha_bend = zeta sin(phi) + c cos(phi) (alphabend)."""
-
-    def __init__(self, act, L):
-        super().__init__(act, L)
-        self.zeta = act.zeta
-
-    def evaluate(self, T):
-        # lam alpha_s = zeta cos(x + B) - c sin(x + B), x = s/lam
-        z, c, lam, V, ph = self.zeta, self.c, self.lam, self.V, self.phase0
-        B = V * T / lam + ph
-        cB, sB = np.cos(B), np.sin(B)
-        p0, pL = (0.0 + V * T) / lam + ph, (self.L + V * T) / lam + ph
-        sL, cL = np.sin(pL), np.cos(pL)
-        return (np.stack([(-z * sB - c * cB) / lam, (z * cB - c * sB) / lam], axis=1),
-                z * np.sin(p0) + c * np.cos(p0), z * sL + c * cL, V * ((z * cL - c * sL) / lam))
-
-
-class _TravellingWaveForm(_TrigForm):
-    """alpha = r(t) [A sin(kw (s + c t) + phase) + bias] (continuum.actuation.TravellingWave)."""
-
-    def __init__(self, act, L):
-        super().__init__(act.kw)
-        self.act, self.L = act, float(L)
-
-    def evaluate(self, T):
-        a = self.act
-        if a.ramp_time > 0:
-            # the C^2 smoothstep of continuum.actuation, vectorised
-            tau = np.clip(T / a.ramp_time, 0.0, 1.0)
-            r = tau ** 3 * (10 - 15 * tau + 6 * tau ** 2)
-            dr = 30 * tau ** 2 * (1 - tau) ** 2 / a.ramp_time
-        else:
-            r, dr = np.ones_like(T), np.zeros_like(T)
-        B = a.kw * a.c * T + a.phase
-        g = r * a.A * a.kw
-        arg0, argL = a.kw * (0.0 + a.c * T) + a.phase, a.kw * (self.L + a.c * T) + a.phase
-        sL = np.sin(argL)
-        return (np.stack([-g * np.sin(B), g * np.cos(B)], axis=1), r * (a.A * np.sin(arg0) + a.bias),
-                r * (a.A * sL + a.bias), dr * (a.A * sL + a.bias) + r * a.A * a.kw * a.c * np.cos(argL))
-
-
-class _ZeroForm:
-    nb = 0
-    kmax = 0.0
-
-    def __init__(self, act=None, L=None):
-        pass
-
-    def fill_basis(self, s, out):
-        pass
-
-    def fill_derivatives(self, s, out):
-        pass
-
-    def evaluate(self, T):
-        z = np.zeros_like(T)
-        return np.zeros((len(T), 0)), z, z, z
-
-
-class _SumForm:
-    """alpha = a + b: the bases stacked, the coefficients concatenated, the end values added."""
-
-    def __init__(self, a, b):
-        self.a, self.b = a, b
-        self.nb = a.nb + b.nb
-        self.vectorized = getattr(a, "vectorized", True) and getattr(b, "vectorized", True)
-        if hasattr(a, "fill_derivatives") and hasattr(b, "fill_derivatives"):
-            self.kmax = max(a.kmax, b.kmax)
-            self.fill_derivatives = self._fill_derivatives
-
-    def fill_basis(self, s, out):
-        self.a.fill_basis(s, out[: self.a.nb])
-        self.b.fill_basis(s, out[self.a.nb:])
-
-    def _fill_derivatives(self, s, out):
-        self.a.fill_derivatives(s, out[:, : self.a.nb])
-        self.b.fill_derivatives(s, out[:, self.a.nb:])
-
-    def evaluate(self, T):
-        ca, x0, xL, xtL = self.a.evaluate(T)
-        cb, y0, yL, ytL = self.b.evaluate(T)
-        return np.concatenate([ca, cb], axis=1), x0 + y0, xL + yL, xtL + ytL
-
-
-_FORMS = {AlphaAct: _AlphaActForm, AlphaBend: _AlphaBendForm, TravellingWave: _TravellingWaveForm, Zero: _ZeroForm}
-
-
-def separable_form(actuation, L: float):
-    """The separable form of an actuation, alpha_s(s, t) = sum_j c_j(t) phi_j(s), or None.
-
-    The form has nb (the number of basis functions), fill_basis(s, out) (out[j] = phi_j(s) for
-    ascending s in [0, L]) and evaluate(T) for an array of instants T: (C, alpha(0, T), alpha(L, T),
-    alpha_t(L, T)) with C[i, j] = c_j(T[i]). Optionally: vectorized (False if evaluate must be
-    called one instant at a time), and fill_derivatives(s, out) (out[n, j] = d^n phi_j/ds^n at s
-    within one panel, n < len(out)) with kmax, the largest wavenumber of the basis (0 for
-    polynomials; the basis must be analytic within a panel): the solver then expands the basis at
-    the nodes of a split panel in powers of the breakpoint's displacement. It lets the free-path solver evaluate the basis once
-    at fixed quadrature nodes and the coefficients for many steps at once, so a force evaluation
-    costs one matrix-vector product instead of the actuation's own numpy calls. Known: AlphaAct,
-    AlphaBend, TravellingWave, Zero (these exact classes: a subclass may redefine alpha) and sums
-    of separable actuations; any other actuation may provide a method alpha_s_form() returning
-    such an object (or None). Without a form, the solver calls alpha_s itself.
-    """
-    own = getattr(actuation, "alpha_s_form", None)
-    if callable(own):
-        return own()
-    cls = type(actuation)
-    if isinstance(actuation, SumActuation) and all(getattr(cls, m) is getattr(SumActuation, m)
-                                                   for m in ("alpha", "alpha_s", "alpha_t")):
-        a, b = separable_form(actuation.a, L), separable_form(actuation.b, L)
-        return None if a is None or b is None else _SumForm(a, b)
-    make = _FORMS.get(cls)
-    return None if make is None else make(actuation, L)
 
 
 # ------------------------------------------------------------------------------------------
@@ -856,9 +683,10 @@ class FreePathSolution:
         path = CreatedPath(self.problem.initial_path, self.problem.s0_init, self.xi_j, self._store.b, i + 1)
         if on_step:
             return path
-        L = np.array([self.rod.L])
-        return path.with_head(s0 + self.rod.L, float(self.actuation.alpha(L, t)[0]),
-                              float(self.actuation.alpha_t(L, t)[0]) / v)
+        # the end values the solver uses (FreePathModel.ends: a steering term's head values from its
+        # condition, not from the sum of its large coefficients, whose round-off k_ss would amplify)
+        _, aL, atL = self.model.ends(t)
+        return path.with_head(s0 + self.rod.L, aL, atL / v)
 
     def state(self, t: float):
         """(s0, s0', s0'', friction_density) at time t; friction_density = gamma (sliding head first).
@@ -909,42 +737,47 @@ class FreePathSolution:
         return self.path_at(t).point(s0 + np.linspace(0.0, self.rod.L, n))
 
 
-def _stage_function(model: FreePathModel, store: _NodeStore, initial_path, xi_j: float, h: float,
-                    n_steps: int, stall_speed: float):
+class _Stage:
     """The solver's force evaluation on its node store, and its state.
 
-    Returns (stage, st): stage(i, half, s, v) gives (m s0'', (tail, active, friction, tail_drag))
-    at the instant i h (+ h/2 if half) with the tail at s and speed v, or None if not head first;
-    st holds lo (first node of the search window, set by the solver), head_n, n_force and the
-    schedule of actuation values.
+    stage(i, half, s, v) gives (m s0'', (tail, active, friction, tail_drag)) at the instant i h
+    (+ h/2 if half) with the tail at s and speed v, or None if not head first. State: lo (first
+    node of the search window, set by the solver), head_n (store.n while the last node's row of P
+    holds a head piece), n_force (evaluations) and the schedule of actuation values.
     """
-    rod, act, ip = model.rod, model.actuation, initial_path
-    L, m = rod.L, rod.m
-    form = separable_form(act, L)
-    schedule = _Schedule(model, form, h, n_steps)
-    drive = _NodeLayouts(model, form)
-    friction, paper = -rod.gamma * L, model.tail == "paper"
-    # lo: first node of the search window (nodes behind the tail are not searched); head_n:
-    # store.n while the last node's row holds a head piece; n_force: evaluations
-    st = SimpleNamespace(lo=0, head_n=0, n_force=0, schedule=schedule)
-    layout, base_layout = drive.layout, drive.base
-    b_min, b_max = 1e-9 * L, L - 1e-9 * L      # breakpoints outside (b_min, b_max) split nothing
-    initial_k, alpha_s, EJ = ip.k, act.alpha_s, rod.EJ
-    clip_initial = math.isfinite(getattr(ip, "xi_max", math.inf))
 
-    def stage(i, half, s, v):
-        """m s0'' at a stage (instant i h, + h/2 if half; tail at s, speed v) and the force terms;
-        None if not head first.
+    def __init__(self, model: FreePathModel, store: _NodeStore, initial_path, xi_j: float, h: float,
+                 n_steps: int, stall_speed: float):
+        rod, act = model.rod, model.actuation
+        L = rod.L
+        form = separable_form(act, L)
+        self.schedule = _Schedule(model, form, h, n_steps)
+        drive = _NodeLayouts(model, form)
+        self.layout, self.base_layout = drive.layout, drive.base
+        self.store, self.xi_j, self.h, self.stall_speed = store, xi_j, h, stall_speed
+        self.L, self.m, self.EJ = L, rod.m, rod.EJ
+        self.friction, self.paper = -rod.gamma * L, model.tail == "paper"
+        self.lo = self.head_n = self.n_force = 0
+        self.b_min, self.b_max = 1e-9 * L, L - 1e-9 * L   # breakpoints outside (b_min, b_max) split nothing
+        self.initial_k, self.alpha_s = initial_path.k, act.alpha_s
+        self.clip_initial = math.isfinite(getattr(initial_path, "xi_max", math.inf))
 
-        The path is the stored nodes plus, when the head is beyond the last node, a head piece to
-        s + L with k = alpha(L, t), k_s = alpha_t(L, t)/v (in the last node's row of P). The
-        force is FreePathModel.force's quadrature (see _NodeLayouts for the layout of its nodes);
-        k at the nodes comes from one search in the window of created nodes and one gather of
-        piece coefficients.
-        """
-        if not v > stall_speed:
+    def __call__(self, i, half, s, v):
+        """The path is the stored nodes plus, when the head is beyond the last node, a head piece to
+        s + L (_set_head_piece); the force is FreePathModel.force's quadrature (_NodeLayouts)."""
+        if not v > self.stall_speed:
             return None
-        c, a0, aL, atL = schedule.at(i, half)
+        c, a0, aL, atL = self.schedule.at(i, half)
+        if not self._set_head_piece(s, v, aL, atL):
+            return None   # the head went back over created nodes: not head first
+        self.n_force += 1
+        lay, k = self._curvature(s)
+        return self._terms(lay, k, c, a0, aL, i, half)
+
+    def _set_head_piece(self, s, v, aL, atL) -> bool:
+        """Write the head piece from the last node to xe = s + L into the last node's row of P:
+        k = alpha(L, t), k_s = alpha_t(L, t)/v (steering_wheel); False if xe is behind that node."""
+        store, L = self.store, self.L
         n, P = store.n, store.P
         x_last, k_last, d_last = store._last[:3]
         xe = s + L
@@ -954,47 +787,65 @@ def _stage_function(model: FreePathModel, store: _NodeStore, initial_path, xi_j:
             slope = (aL - k_last) / hh
             P[n, 3] = (3 * slope - 2 * d_last - dke) / hh
             P[n, 4] = (d_last + dke - 2 * slope) / hh ** 2
-            st.head_n = n
+            self.head_n = n
         elif xe < x_last - 1e-12 * L:
-            return None   # the head went back over created nodes: not head first
-        elif st.head_n == n:
+            return False
+        elif self.head_n == n:
             P[n, 3] = P[n, 4] = 0.0
-            st.head_n = 0
-        st.n_force += 1
-        lo = st.lo
+            self.head_n = 0
+        return True
+
+    def _curvature(self, s):
+        """The node layout for the tail at s and k(s + node) of the path: one search in the window
+        of created nodes and one gather of piece coefficients."""
+        store, xi_j, L = self.store, self.xi_j, self.L
+        n, P, lo = store.n, store.P, self.lo
+        x_last = store._last[0]
         bj, bl = xi_j - s, x_last - s
-        lay = base_layout if bj <= b_min and bl >= b_max else layout(bj, bl)
+        lay = self.base_layout if bj <= self.b_min and bl >= self.b_max else self.layout(bj, bl)
         x = lay.s + s
-        if xe <= xi_j:
-            k = initial_k(x)
-        else:
-            # piece of node j = lo + jj - 1, in row lo + jj of P (x >= xi[lo]: the window starts
-            # behind the tail, and no stage moves the tail back)
-            jj = store.xi[lo:n].searchsorted(x, side="right")
-            x0, k, dk, c2, c3 = P[lo:].take(jj, axis=0).T
-            d = x - x0
-            c3 *= d
-            c3 += c2
-            c3 *= d
-            c3 += dk
-            c3 *= d
-            k += c3
-            if s < xi_j:
-                # nodes on the initial path, before the junction (the created-path values there
-                # come from row 0 of P: finite, and discarded); clipped into its domain
-                np.copyto(k, initial_k(np.minimum(x, xi_j) if clip_initial else x), where=x < xi_j)
+        if s + L <= xi_j:
+            return lay, self.initial_k(x)
+        # piece of node j = lo + jj - 1, in row lo + jj of P (x >= xi[lo]: the window starts
+        # behind the tail, and no stage moves the tail back)
+        jj = store.xi[lo:n].searchsorted(x, side="right")
+        x0, k, dk, c2, c3 = P[lo:].take(jj, axis=0).T
+        d = x - x0
+        c3 *= d
+        c3 += c2
+        c3 *= d
+        c3 += dk
+        c3 *= d
+        k += c3
+        if s < xi_j:
+            # nodes on the initial path, before the junction (the created-path values there
+            # come from row 0 of P: finite, and discarded); clipped into its domain
+            np.copyto(k, self.initial_k(np.minimum(x, xi_j) if self.clip_initial else x), where=x < xi_j)
+        return lay, k
+
+    def _terms(self, lay, k, c, a0, aL, i, half):
+        """m s0'' and the terms of F (s0snake): EJ int alpha_s alpha = (EJ/2)(alpha(L)^2 - alpha(0)^2)
+        exactly, EJ int alpha_s k by the quadrature (one matrix-vector product with a form)."""
+        EJ = self.EJ
         if c is not None:
             q = float(c.dot(lay.phiw.dot(k)))
         else:
-            q = float(np.dot(lay.w, alpha_s(lay.s, i * h + 0.5 * h if half else i * h) * k))
+            h = self.h
+            q = float(np.dot(lay.w, self.alpha_s(lay.s, i * h + 0.5 * h if half else i * h) * k))
         k0 = float(k[0])
         term = 0.5 * EJ * (k0 - a0) ** 2
         active = 0.5 * EJ * (aL * aL - a0 * a0) - EJ * q
-        if paper:
+        friction, m = self.friction, self.m
+        if self.paper:
             return (term + active + friction) / m, (term, active, friction, 0.0)
         return (0.0 + active + friction) / m, (0.0, active, friction, term)
 
-    return stage, st
+
+def _stage_function(model: FreePathModel, store: _NodeStore, initial_path, xi_j: float, h: float,
+                    n_steps: int, stall_speed: float):
+    """(stage, state) of the solver's force evaluation: the same _Stage object twice."""
+    stage = _Stage(model, store, initial_path, xi_j, h, n_steps, stall_speed)
+    return stage, stage
 
 
 # ------------------------------------------------------------------------------------------
@@ -1036,7 +887,96 @@ def check_compatibility(problem, s0dot: float | None = None, rtol: float = 1e-6,
     return d1, d2
 
 
-def solve_free_path(problem, dt: float = 1e-3, perturb: float = 0.0, panels: int = 16, order: int = 8,
+def _with_perturb(problem, perturb):
+    """The problem whose initial speed the solver uses: problem itself, or (pass-through of
+    solve_free_path's perturb) a copy with that perturb."""
+    if perturb is None or perturb == getattr(problem, "perturb", 0.0):
+        return problem
+    require_finite("perturb", perturb)
+    require(perturb > -1, "perturb", perturb, "> -1 (s0'(0) = s0dot_init (1 + perturb) must stay > 0)")
+    if is_dataclass(problem):
+        return replace(problem, perturb=float(perturb))
+    out = copy.copy(problem)
+    out.perturb = float(perturb)
+    return out
+
+
+def _check_options(problem, dt, extra_rtol, stall_speed, method) -> FixedStepMethod:
+    """Refuse bad solver options and unsupported problems (ParameterError); the time method."""
+    rod = problem.rod
+    for nm, val in (("dt", dt), ("extra_rtol", extra_rtol), ("stall_speed", stall_speed)):
+        require_finite(nm, val)
+    require(dt > 0, "dt", dt, "> 0 s")
+    require(extra_rtol > 0, "extra_rtol", extra_rtol, "> 0")
+    require(stall_speed >= 0, "stall_speed", stall_speed, ">= 0 m/s")
+    stepper = get_method(method)
+    if rod.rhoA <= 0:
+        raise ParameterError("invalid parameter rhoA = 0: the quasi-static free-path problem (F = 0) is "
+                             "ill-posed for these actuations (double roots appear); give the rod a mass")
+    if rod.rhoJ > 0:
+        raise ParameterError(f"invalid parameter rhoJ = {rod.rhoJ!r}: solve_free_path supports rhoJ = 0 only "
+                             f"(the rotary inertia terms R, Q of (s0snake) are not implemented)")
+    require(problem.s0dot_init > 0, "s0dot_init", problem.s0dot_init, "> 0 m/s (head first, (headfirst))")
+    tail = getattr(problem, "tail", "paper")
+    require(tail in ("paper", "free"), "tail", tail, "'paper' or 'free'")
+    perturb = getattr(problem, "perturb", 0.0)
+    require_finite("perturb", perturb)
+    require(perturb > -1, "perturb", perturb, "> -1 (s0'(0) = s0dot_init (1 + perturb) must stay > 0)")
+    check_compatibility(problem, rtol=extra_rtol)
+    return stepper
+
+
+def _march(stepper: FixedStepMethod, stage: _Stage, store: _NodeStore, L: float, s0: float, v: float,
+           h: float, n_steps: int, stall_speed: float):
+    """Advance (s0, s0') by n_steps fixed steps of stepper, appending a created node per step.
+
+    Returns the step instants' t, s0, s0', s0'', force terms, status, message (None when completed)
+    and the largest search window (nodes). Stops with status 'stalled' when s0' <= stall_speed (headfirst).
+    """
+    def accel(i, half, s, vs):
+        r = stage(i, half, s, vs)
+        return None if r is None else r[0]
+
+    t = 0.0
+    a, term = stage(0, False, s0, v)
+    status, message = "completed", None
+    ts, S, Vv, A, terms = [t], [s0], [v], [a], [term]
+    window, i = 1, 0
+    while i < n_steps:
+        new = stepper.step(accel, i, h, s0, v, Vv, A)
+        if new is None or not new[1] > stall_speed:
+            status, message = "stalled", _stall_message(new, stall_speed, t, s0, v, A[i])
+            break
+        s_new, v_new = new
+        if not (math.isfinite(s_new) and math.isfinite(v_new)):
+            raise SolverError(f"free-path integration produced a non-finite state at t = {t + h:.9g} s "
+                              f"(step {i + 1}): s0 = {s_new!r}, s0' = {v_new!r}")
+        i += 1
+        t = i * h
+        s0, v = s_new, v_new
+        coef = stage.schedule.at(i, False)
+        store.append(s0 + L, coef[2], coef[3] / v)        # (steering_wheel): k = alpha(L), k_s = alpha_t(L)/s0'
+        xi_nodes, n, lo = store.xi, store.n, stage.lo
+        while lo + 1 < n - 1 and xi_nodes[lo + 1] <= s0:
+            lo += 1                                       # nodes behind the tail leave the window
+        stage.lo = lo
+        window = max(window, n - lo)
+        a, term = stage(i, False, s0, v)
+        for lst, val in ((ts, t), (S, s0), (Vv, v), (A, a), (terms, term)):
+            lst.append(val)
+        if not math.isfinite(a):
+            raise SolverError(f"free-path driving force is not finite at t = {t:.9g} s (step {i})")
+    return ts, S, Vv, A, terms, status, message, window
+
+
+def _stall_message(new, stall_speed, t, s0, v, a) -> str:
+    end = "" if new is None else f", s0' = {new[1]:.3g} m/s at the step's end"
+    return (f"stalled: s0' fell to {stall_speed:g} m/s or below during the step from t = {t:.9g} s "
+            f"(s0 = {s0:.9g} m, s0' = {v:.6g} m/s, s0'' = {a:.6g} m/s^2{end}): the head-first "
+            f"assumption (headfirst) fails; the solution is kept up to t = {t:.9g} s")
+
+
+def solve_free_path(problem, dt: float = 1e-3, perturb: float | None = None, panels: int = 16, order: int = 8,
                     extra_rtol: float = 1e-6, stall_speed: float = 0.0, method: str = "rk4") -> FreePathSolution:
     """Direct free-path problem: integrate m s0'' = F (s0snake) from t = 0 to problem.t_end.
 
@@ -1044,27 +984,27 @@ def solve_free_path(problem, dt: float = 1e-3, perturb: float = 0.0, panels: int
     ----------
     problem : FreePathProblem
         rod (rhoA > 0, rhoJ = 0), initial_path (K(s) = k(s0_init + s)), actuation alpha(s, t),
-        s0dot_init > 0, t_end, s0_init, tail ('paper': (s0snake); 'free': without the tail term).
+        s0dot_init > 0, t_end, s0_init, tail ('paper': (s0snake); 'free': without the tail term),
+        perturb (s0'(0) = s0dot_init (1 + perturb), for stability studies). The compatibility
+        (extra) is checked with the undisturbed s0dot_init; the first created node takes
+        k_s = alpha_t(L, 0)/s0'(0), so k_s jumps at the junction by K_s(L) perturb/(1 + perturb) (a
+        point lateral force in f there; s0 is unaffected: F does not use k_s).
     dt : float
         Fixed time step, s. It is shortened so that t_end is a whole number of steps.
-    perturb : float
-        Relative disturbance of the initial speed, s0'(0) = s0dot_init (1 + perturb), for
-        stability studies. The compatibility (extra) is checked with the undisturbed s0dot_init;
-        the first created node takes k_s = alpha_t(L, 0)/s0'(0), so k_s jumps at the junction by
-        K_s(L) perturb/(1 + perturb) (a point lateral force in f there; s0 is unaffected: F does
-        not use k_s).
+    perturb : float, optional
+        A pass-through for problem.perturb: when given (and different), the problem is solved with
+        this perturb instead (dataclasses.replace), and the solution's problem carries it.
     panels, order : int
         Composite Gauss-Legendre rule over the body (plus the breakpoints of FreePathModel).
     extra_rtol : float
         Relative tolerance of the compatibility check (extra); see check_compatibility.
     stall_speed : float
         The run stops ('stalled') when s0' <= stall_speed, m/s (default 0: (headfirst)).
-    method : {'rk4', 'ab4'}
-        'rk4': classical Runge-Kutta, four force evaluations per step, the intermediate stages
-        with a head piece from the last node to the stage's head. 'ab4': Adams-Bashforth of
-        order 4 (started by three RK4 steps), one force evaluation per step, about 4 times
-        cheaper; same order, and stable here because dt is far below the time scales of s0
-        (|lambda| dt < 0.3 is needed).
+    method : str
+        A name in continuum.time_methods.METHODS: 'rk4' (classical Runge-Kutta, four force
+        evaluations per step, the intermediate stages with a head piece from the last node to the
+        stage's head) or 'ab4' (Adams-Bashforth 4 started by three RK4 steps, one evaluation per
+        step, about 4 times cheaper; both fourth order).
 
     Returns
     -------
@@ -1075,114 +1015,37 @@ def solve_free_path(problem, dt: float = 1e-3, perturb: float = 0.0, panels: int
     ------
     ParameterError
         rhoA = 0 (the quasi-static problem F = 0 is ill-posed), rhoJ > 0 (not implemented: the
-        rotary terms R, Q of (s0snake) are left out), s0'(0) <= 0, or (extra) violated.
+        rotary terms R, Q of (s0snake) are left out), s0'(0) <= 0, an unknown method, or (extra)
+        violated.
     SolverError
         A non-finite state (NaN/inf) appeared; the message gives t and the step.
     """
-    rod = problem.rod
-    for nm, val in (("dt", dt), ("perturb", perturb), ("extra_rtol", extra_rtol), ("stall_speed", stall_speed)):
-        require_finite(nm, val)
-    require(dt > 0, "dt", dt, "> 0 s")
-    require(perturb > -1, "perturb", perturb, "> -1 (s0'(0) = s0dot_init (1 + perturb) must stay > 0)")
-    require(extra_rtol > 0, "extra_rtol", extra_rtol, "> 0")
-    require(stall_speed >= 0, "stall_speed", stall_speed, ">= 0 m/s")
-    require(method in ("rk4", "ab4"), "method", method, "'rk4' or 'ab4'")
-    if rod.rhoA <= 0:
-        raise ParameterError("invalid parameter rhoA = 0: the quasi-static free-path problem (F = 0) is "
-                             "ill-posed for these actuations (double roots appear); give the rod a mass")
-    if rod.rhoJ > 0:
-        raise ParameterError(f"invalid parameter rhoJ = {rod.rhoJ!r}: solve_free_path supports rhoJ = 0 only "
-                             f"(the rotary inertia terms R, Q of (s0snake) are not implemented)")
-    require(problem.s0dot_init > 0, "s0dot_init", problem.s0dot_init, "> 0 m/s (head first, (headfirst))")
-    tail = getattr(problem, "tail", "paper")
-    require(tail in ("paper", "free"), "tail", tail, "'paper' or 'free'")
-    check_compatibility(problem, rtol=extra_rtol)
-
-    L, m, act = rod.L, rod.m, problem.actuation
+    problem = _with_perturb(problem, perturb)
+    stepper = _check_options(problem, dt, extra_rtol, stall_speed, method)
+    rod, act, ip = problem.rod, problem.actuation, problem.initial_path
+    L = rod.L
     t_end = float(problem.t_end)
     n_steps = max(1, int(math.ceil(t_end / dt - 1e-9)))
+    require(n_steps < 50_000_000, "dt", dt, f"large enough for at most 5e7 steps to t_end = {t_end:g} s")
     h = t_end / n_steps
-    model = FreePathModel(rod, act, tail=tail, panels=panels, order=order)
-    v0 = problem.s0dot_init * (1.0 + perturb)
+    model = FreePathModel(rod, act, tail=getattr(problem, "tail", "paper"), panels=panels, order=order)
+    v0 = problem.s0dot_init * (1.0 + getattr(problem, "perturb", 0.0))
     s0_0 = float(problem.s0_init)
     xi_j = s0_0 + L
-    Lv = np.array([L])
-    ip = problem.initial_path
-    require(n_steps < 50_000_000, "dt", dt, f"large enough for at most 5e7 steps to t_end = {t_end:g} s")
-
+    x = np.array([xi_j])
     store = _NodeStore(min(n_steps + 2, 1 << 20))
-    store.first(xi_j, float(ip.k(np.array([xi_j]))[0]), float(act.alpha_t(Lv, 0.0)[0]) / v0,
-                float(ip.theta(np.array([xi_j]))[0]), np.asarray(ip.point(np.array([xi_j]))[0], dtype=float))
-
-    stage, st = _stage_function(model, store, ip, xi_j, h, n_steps, stall_speed)
-    window = 1    # largest number of nodes searched, a cost measure
-
-    def rk4(i, s0, v, a1):
-        """One classical RK4 step from t = i h; None if a stage is not head first."""
-        r = stage(i, True, s0 + 0.5 * h * v, v + 0.5 * h * a1)
-        if r is None:
-            return None
-        a2 = r[0]
-        r = stage(i, True, s0 + 0.5 * h * (v + 0.5 * h * a1), v + 0.5 * h * a2)
-        if r is None:
-            return None
-        a3 = r[0]
-        r = stage(i + 1, False, s0 + h * (v + 0.5 * h * a2), v + h * a3)
-        if r is None:
-            return None
-        a4 = r[0]
-        return s0 + h * (v + h * (a1 + a2 + a3) / 6.0), v + h * (a1 + 2 * a2 + 2 * a3 + a4) / 6.0
-
-    t, s0, v = 0.0, s0_0, v0
-    a, term = stage(0, False, s0, v)
-    status, message = "completed", f"reached t_end = {t_end:g} s in {n_steps} steps of {h:.6g} s ({method})"
-    ts, S, Vv, A, terms = [t], [s0], [v], [a], [term]
-    ab4 = method == "ab4"
-    c24 = h / 24.0
-    i = 0
-    while i < n_steps:
-        if ab4 and i >= 3:
-            # Adams-Bashforth 4: the force is needed at the step instants only, where the head
-            # sits on the last node (no head piece)
-            new = (s0 + c24 * (55 * Vv[i] - 59 * Vv[i - 1] + 37 * Vv[i - 2] - 9 * Vv[i - 3]),
-                   v + c24 * (55 * A[i] - 59 * A[i - 1] + 37 * A[i - 2] - 9 * A[i - 3]))
-        else:
-            new = rk4(i, s0, v, A[i])
-        if new is None or not new[1] > stall_speed:
-            end = "" if new is None else f", s0' = {new[1]:.3g} m/s at the step's end"
-            status = "stalled"
-            message = (f"stalled: s0' fell to {stall_speed:g} m/s or below during the step from t = {t:.9g} s "
-                       f"(s0 = {s0:.9g} m, s0' = {v:.6g} m/s, s0'' = {A[i]:.6g} m/s^2{end}): the head-first "
-                       f"assumption (headfirst) fails; the solution is kept up to t = {t:.9g} s")
-            break
-        s_new, v_new = new
-        if not (math.isfinite(s_new) and math.isfinite(v_new)):
-            raise SolverError(f"free-path integration produced a non-finite state at t = {t + h:.9g} s "
-                              f"(step {i + 1}): s0 = {s_new!r}, s0' = {v_new!r}")
-        i += 1
-        t = i * h
-        s0, v = s_new, v_new
-        coef = st.schedule.at(i, False)
-        store.append(s0 + L, coef[2], coef[3] / v)
-        xi_nodes, n, lo = store.xi, store.n, st.lo
-        while lo + 1 < n - 1 and xi_nodes[lo + 1] <= s0:
-            lo += 1
-        st.lo = lo
-        if n - lo > window:
-            window = n - lo
-        a, term = stage(i, False, s0, v)
-        ts.append(t)
-        S.append(s0)
-        Vv.append(v)
-        A.append(a)
-        terms.append(term)
-        if not math.isfinite(a):
-            raise SolverError(f"free-path driving force is not finite at t = {t:.9g} s (step {i})")
-    model.n_force += st.n_force
+    store.first(xi_j, float(ip.k(x)[0]), float(act.alpha_t(np.array([L]), 0.0)[0]) / v0,
+                float(ip.theta(x)[0]), np.asarray(ip.point(x)[0], dtype=float))
+    stage = _Stage(model, store, ip, xi_j, h, n_steps, stall_speed)
+    ts, S, Vv, A, terms, status, message, window = _march(stepper, stage, store, L, s0_0, v0, h, n_steps,
+                                                          stall_speed)
+    model.n_force += stage.n_force
+    if message is None:
+        message = f"reached t_end = {t_end:g} s in {n_steps} steps of {h:.6g} s ({stepper.name})"
     sol = FreePathSolution(problem, model, store, np.array(ts), np.array(S), np.array(Vv), np.array(A),
                            np.array(terms, dtype=float).T.copy(), status, message, h, v0)
     sol.max_window_nodes = window
-    sol.method = method
+    sol.method = stepper.name
     return sol
 
 

@@ -39,7 +39,8 @@ class FreePathProblem:
     s0_init: float = 0.0      # m, coordinate of the tail on initial_path
     tail: str = "paper"       # 'paper': (s0snake) as derived; 'free': without the tail term
     perturb: float = 0.0      # stability studies: s0'(0) = s0dot_init (1 + perturb), which breaks
-                              # the compatibility (extra) K_s(L) s0'(0) = alpha_t(L, 0) on purpose
+                              # the compatibility (extra) K_s(L) s0'(0) = alpha_t(L, 0) on purpose;
+                              # the one value the solver reads (solve_free_path's perturb= replaces it)
     kind: str = field(default="free-path", init=False)
 
     def __post_init__(self):

@@ -14,6 +14,7 @@ import numpy as np
 from .actuation import Actuation, AlphaAct, AlphaBend, SumActuation
 from .numerics import gauss_legendre
 from .rod import Rod, ParameterError, require, require_finite
+from .separable import separable_form
 
 VARIANTS = ("paper", "min-norm")
 
@@ -112,7 +113,6 @@ class SteeringTerm(Actuation):
         self._s1 = self.L - self.delta
         self._inv_delta = 1.0 / self.delta
         # the base's separable form gives alpha_base(L, t), alpha_base_t(L, t) for many t at once
-        from .freepath import separable_form    # here: freepath does not import this module
         self._base_form = separable_form(base, self.L)
         if variant == "min-norm":
             self._min_norm_setup()
@@ -137,11 +137,17 @@ class SteeringTerm(Actuation):
         dJ = -(self.V / self.lam) * (sp * self._Ic + cp * self._Is)
         C = self._C0.copy()
         C[1] = J
-        phL = self._phi_L(t)
         aL, atL = self._base_head(t)
-        b1 = self.zeta * math.sin(phL) - aL
-        db1 = self.zeta * (self.V / self.lam) * math.cos(phL) - atL
+        b1, db1 = self._head_target(t, aL, atL, math.sin, math.cos)
         return C, dJ, b1, db1
+
+    def _head_target(self, t, aL, atL, sin, cos):
+        """b1 = zeta sin(phi_L) - alpha_base(L, t) and db1/dt: alpha~(L, t) and alpha~_t(L, t) by
+        condition 1 (sum q_i = b1). Solvers read the head values from here, not from sum q_i: with
+        |q_i| up to ~2.6e3 that sum carries ~1e-12 1/m of round-off, which the created path's
+        k_ss turns into noise of order (round-off)/(V dt)^2 (docs/freepath.md)."""
+        phL = self._phi_L(t)
+        return self.zeta * sin(phL) - aL, self.zeta * (self.V / self.lam) * cos(phL) - atL
 
     def _base_head(self, t: float):
         """alpha_base(L, t) and alpha_base_t(L, t) as floats."""
@@ -214,10 +220,13 @@ class SteeringTerm(Actuation):
             dq = Ci @ np.array([db1, -float(dJ @ q), 0.0])
             ql, dql = q.tolist(), dq.tolist()
         else:
-            ql, dql = self._min_norm_lists(t)
+            aL, atL = self._base_head(t)
+            ql, dql = self._min_norm_core(t, aL, atL, math.sin, math.cos)
+            b1, db1 = self._head_target(t, aL, atL, math.sin, math.cos)
             q, dq = np.array(ql), np.array(dql)
         coeffs = {d: tuple([qi * fi for qi, fi in zip(ql, self._fac_l[d])]) for d in (0, 1, 2)}
         coeffs["t"] = tuple(dql)
+        coeffs["head"] = (float(b1), float(db1))    # alpha~(L, t), alpha~_t(L, t) (condition 1)
         entry = (q, dq, coeffs)
         if len(self._cache) >= self._CACHE_SIZE:
             self._cache.pop(next(iter(self._cache)))
@@ -378,20 +387,19 @@ class SteeringTerm(Actuation):
 
     def alpha_s_form(self) -> "_SteeringAlphaSForm":
         """alpha~_s = sum_i p_i i u^(i-1), u = s - L + delta, as a separable form (see
-        continuum.freepath.separable_form)."""
+        continuum.separable.separable_form)."""
         return _SteeringAlphaSForm(self)
 
     def end_values(self, t: float):
         """(alpha~(0, t), alpha~(L, t), alpha~_t(L, t)) as floats: at s = L, v = 1, so the values
         are sums of the coefficients (a shortcut for solvers that read the ends every step)."""
-        entry = self._solve(t)
-        head, rate = sum(entry[2][0]), sum(entry[2]["t"])
+        head, rate = self._solve(t)[2]["head"]
         tail = 0.0 if self.delta < self.L else float(self.alpha(np.array([0.0]), t)[0])
         return tail, head, rate
 
 
 class _SteeringAlphaSForm:
-    """Separable form of a SteeringTerm (continuum.freepath.separable_form protocol): the basis
+    """Separable form of a SteeringTerm (continuum.separable.separable_form protocol): the basis
     max(u, 0)^(i-1), u = s - L + delta, with coefficients p_i i = q_i i/delta^i."""
 
     def __init__(self, st: SteeringTerm):
@@ -431,17 +439,19 @@ class _SteeringAlphaSForm:
     def evaluate(self, T):
         st = self.st
         T = np.asarray(T, dtype=float)
+        # the head values as end_values: alpha~(L) = b1, alpha~_t(L) = db1 (condition 1), alpha~(0) = 0
         if self.vectorized:
             _, _, aL, atL = st._base_form.evaluate(T)
-            q, dq = st._min_norm_core(T, aL, atL, np.sin, np.cos)
+            q = st._min_norm_core(T, aL, atL, np.sin, np.cos)[0]
+            head, rate = st._head_target(T, aL, atL, np.sin, np.cos)
         else:
             # the 'paper' system (its singularity warnings), or a base without a closed form
             rows = [st._solve(float(t))[2] for t in T]
             q = [np.array([r[0][j] for r in rows]) for j in range(self.nb)]
-            dq = [np.array([r["t"][j] for r in rows]) for j in range(self.nb)]
+            head = np.array([r["head"][0] for r in rows])
+            rate = np.array([r["head"][1] for r in rows])
         C = np.stack([qi * f for qi, f in zip(q, self._fac)], axis=1)
-        # the same sums as end_values: alpha~(L) = sum q_i, alpha~_t(L) = sum dq_i, alpha~(0) = 0
-        return C, np.zeros_like(T), sum(q) + np.zeros_like(T), sum(dq) + np.zeros_like(T)
+        return C, np.zeros_like(T), head + np.zeros_like(T), rate + np.zeros_like(T)
 
 
 class Serpentine(SumActuation):

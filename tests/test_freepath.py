@@ -88,6 +88,49 @@ def test_serpentine_fields_equal_channel_fields_behind_steering(serp):
         assert abs(fl.residual_L) < 1e-9
 
 
+def f_serpentine(s, t, act, rod=ROD, V=V):
+    """The serpentine's f over the whole body, Section 4(b) with the corrected f_act:
+    f = f_act + EJ zeta^2 sin(phi) int_0^s sin((xi + V t)/lam) alpha~_s dxi + EJ alpha~_ss, the
+    integral by 20-point Gauss-Legendre on 8 panels of [L - delta, s] (alpha~ = 0 before L - delta)."""
+    st, s1 = act.steering, rod.L - act.delta
+    xg, wg = np.polynomial.legendre.leggauss(20)
+    integral = np.zeros_like(s)
+    for j, sj in enumerate(s):
+        if sj > s1:
+            e = np.linspace(s1, sj, 9)
+            x = (0.5 * (e[1:] - e[:-1])[:, None] * (xg + 1) + e[:-1, None]).ravel()
+            w = (0.5 * (e[1:] - e[:-1])[:, None] * wg).ravel()
+            integral[j] = np.dot(w, np.sin((x + V * t) / LAM) * st.alpha_s(x, t))
+    return (f_act(s, t, rod, V) + rod.EJ * ZETA ** 2 * integral * np.sin((s + V * t) / LAM)
+            + rod.EJ * st.alpha_ss(s, t))
+
+
+def whole_body_f_error(sol, times):
+    """max over the body of |f - f_serpentine| / max |f| at each time."""
+    out = []
+    for t in times:
+        fl = sol.fields(t)
+        out.append(np.abs(fl.f - f_serpentine(fl.s, t, sol.actuation)).max() / np.abs(fl.f).max())
+    return np.array(out)
+
+
+def test_serpentine_f_over_the_whole_body(serp):
+    """Over the whole body (created part and steering term included) f equals the closed form to
+    1.5e-6 of max |f| at dt = 2e-3 s, and the error is second order in dt (docs/freepath.md, section
+    'Fields on the created part': the O((V dt)^2) error of the created path's Hermite k_ss; measured
+    3.8e-7..7.3e-7 at 2e-3 s, 0.7e-7..1.8e-7 at 1e-3 s)."""
+    times = SNAPSHOTS[1:4]                      # the created part lies in the steering region
+    coarse = whole_body_f_error(serp, times)
+    assert coarse.max() < 1.5e-6
+    fine = whole_body_f_error(solve_free_path(serpentine_problem(t_end=SNAPSHOTS[2]), dt=1e-3), times)
+    assert fine.max() < 0.4 * coarse.max() and fine.max() < 4e-7, (coarse, fine)
+    # the body's created part is where the error lives: behind it (initial path) f is exact
+    fl = serp.fields(SNAPSHOTS[1])
+    on_initial = fl.s + fl.s0 < L
+    err = np.abs(fl.f - f_serpentine(fl.s, SNAPSHOTS[1], serp.actuation))
+    assert err[on_initial].max() < 1e-12 * np.abs(fl.f).max() < err.max()
+
+
 def test_driving_terms_of_the_exact_solution(serp):
     """On s0 = V t the tail term is (EJ/2)(zeta sin(Vt/lam) - c cos(Vt/lam))^2 and the terms cancel."""
     d = serp.driving_terms
@@ -491,7 +534,7 @@ def test_fast_stage_equals_the_reference_force(serp, created_run, phase, where):
 def test_separable_forms_reproduce_the_actuations():
     """c(t) . phi(s) = alpha_s(s, t) and the end values of each separable form, at several t at once."""
     from activerod.continuum.actuation import AlphaAct, AlphaBend, TravellingWave, UserActuation, Zero
-    from activerod.continuum.freepath import separable_form
+    from activerod.continuum.separable import separable_form
     acts = {"act": AlphaAct(ROD, ZETA, N, V, phase0=0.3), "bend": AlphaBend(ROD, ZETA, N, V),
             "wave": TravellingWave(12.0, L / 3, V, phase=0.2, bias=1.5, ramp_time=1.0),
             "zero": Zero(), "sum": AlphaAct(ROD, ZETA, N, V) + TravellingWave(3.0, L / 2, -V),
@@ -562,7 +605,8 @@ def test_split_panel_expansion_equals_direct_evaluation():
     """The nodes and w phi of a split panel from the expansion in powers of the breakpoint's
     displacement equal the direct evaluation to round-off (1e-14 of their scale) up to the radius
     (serpentine basis: sin, cos of s/lam and the steering powers)."""
-    from activerod.continuum.freepath import FreePathModel, _NodeLayouts, separable_form
+    from activerod.continuum.freepath import FreePathModel, _NodeLayouts
+    from activerod.continuum.separable import separable_form
     act = serpentine(ROD, ZETA, N, V)
     model = FreePathModel(ROD, act)
     form = separable_form(act, L)
@@ -579,3 +623,15 @@ def test_split_panel_expansion_equals_direct_evaluation():
             err = (np.abs(a.phiw - ref.phiw) / scale).max()
             assert err < 1e-14, (b0, d, err)     # a few ulp (u^5 alone carries 5)
     assert drive._n_centre <= 6
+
+
+def test_perturb_has_one_source_of_truth():
+    """problem.perturb is what the solver uses; solve_free_path's perturb passes through to it."""
+    from dataclasses import replace
+    pb = serpentine_problem(t_end=0.1)
+    a = solve_free_path(replace(pb, perturb=1e-2), dt=1e-2)
+    b = solve_free_path(pb, dt=1e-2, perturb=1e-2)
+    assert a.problem.perturb == b.problem.perturb == 1e-2
+    assert a.s0dot_initial == b.s0dot_initial == pytest.approx(1.01 * V) == b.problem.v0
+    np.testing.assert_array_equal(a.s0_dot, b.s0_dot)
+    assert solve_free_path(pb, dt=1e-2).problem is pb          # no copy without a pass-through

@@ -203,7 +203,7 @@ def test_closed_form_min_norm_matches_kkt_solve():
 def test_coefficients_for_many_instants_at_once_equal_one_at_a_time(base):
     """The min-norm coefficients evaluated for an array of t (the free-path solver's blocks of
     steps) are those of the scalar evaluation, bit for bit; so are alpha~(L), alpha~_t(L)."""
-    from activerod.continuum.freepath import separable_form
+    from activerod.continuum.separable import separable_form
     serp = serpentine(ROD, ZETA, N, V, base=base)
     st = serp.steering
     ts = np.linspace(0.0, 3 * T, 97) + 1e-3
@@ -225,7 +225,7 @@ def test_coefficients_for_many_instants_at_once_equal_one_at_a_time(base):
 def test_paper_variant_form_evaluates_instant_by_instant():
     """The 'paper' steering term has no closed form for blocks of instants: its separable form
     goes through the scalar system (so that a near-singular instant warns when it is used)."""
-    from activerod.continuum.freepath import separable_form
+    from activerod.continuum.separable import separable_form
     serp = serpentine(ROD, ZETA, N, V, variant="paper")
     form = separable_form(serp, L)
     assert not form.vectorized
@@ -233,3 +233,32 @@ def test_paper_variant_form_evaluates_instant_by_instant():
     _, _, aL, atL = form.evaluate(ts)
     np.testing.assert_array_equal(aL, [serp.end_values(t)[1] for t in ts])
     np.testing.assert_array_equal(atL, [serp.end_values(t)[2] for t in ts])
+
+
+def test_continuum_has_no_import_cycle():
+    """The relative imports between continuum modules (module level and inside functions) form no
+    cycle: steering reads the separable forms from continuum.separable, not from freepath."""
+    import ast
+    import pathlib
+    import activerod.continuum as pkg
+    root = pathlib.Path(pkg.__file__).parent
+    graph = {}
+    for f in root.glob("*.py"):
+        deps = set()
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.level == 1:
+                deps.update([node.module] if node.module else [a.name for a in node.names])
+        graph[f.stem] = {d.split(".")[0] for d in deps}
+    assert "freepath" not in graph["steering"] and "separable" in graph["steering"]
+
+    def reach(start, node, seen):
+        for d in graph.get(node, ()):
+            if d == start:
+                return True
+            if d not in seen:
+                seen.add(d)
+                if reach(start, d, seen):
+                    return True
+        return False
+    cyclic = [m for m in graph if reach(m, m, set())]
+    assert not cyclic, cyclic
