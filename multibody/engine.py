@@ -13,8 +13,10 @@ The contract, in order (scipy's OdeSolver is the model):
     with defaults and units in its docstring; ``options(dict)`` builds it and refuses unknown names;
  3. ``versions()``: the libraries whose version decides the numbers (part of the cache key);
  4. ``stable_dt(problem, settings, options)``: the largest time step the engine can take (its
-    stated estimate), ``default_dt(...)``: the step used when none is given; ``check(...)`` raises
-    ParameterError, before any run, for a dt beyond the limit;
+    stated estimate; an adaptive integrator returns math.inf and uses dt as its record spacing),
+    ``default_dt(...)``: the step used when none is given; ``check(...)`` raises ParameterError,
+    before any run, for a problem kind it does not run, N above ``max_links``, or a dt beyond
+    the limit;
  5. ``floor_probes(options)``: the runs that measure the error floor at the finest N besides dt/2,
     as (kind, option changes) pairs, e.g. ('c_lat', {'c_lat': 1e6});
  6. ``prepare(problem, settings, options)`` -> an object whose ``run()`` returns the Trajectory
@@ -101,6 +103,7 @@ class Engine:
     kinds: ClassVar[tuple] = ()
     default_layout: ClassVar[str] = "end-corrected"
     Options: ClassVar[type] = None
+    max_links: ClassVar[int | None] = None     # the largest N the engine runs (None: no limit)
 
     # -- options ---------------------------------------------------------------------------------
     def options(self, values: dict | None = None):
@@ -133,6 +136,9 @@ class Engine:
         if kind not in self.kinds:
             raise ParameterError(f"engine {self.name!r} does not run {kind} problems "
                                  f"(it runs: {', '.join(self.kinds)})")
+        if self.max_links is not None and settings.N > self.max_links:
+            raise ParameterError(f"invalid number of links N = {settings.N}: engine {self.name!r} runs "
+                                 f"N <= {self.max_links}")
         if settings.dt is not None:
             limit = self.stable_dt(problem, settings, options)
             if settings.dt > limit:
@@ -165,20 +171,44 @@ class Engine:
 
 # ---- the registry ----------------------------------------------------------------------------------
 ENGINES: dict[str, Engine] = {}
+# the built-in engines, imported when first asked for (name -> module, class)
 _LAZY = {"pymunk": ("activerod.multibody.pymunk_channel", "PymunkEngine"),
          "mujoco": ("activerod.multibody.mujoco_plane", "MujocoEngine")}
+_ORIGIN: dict[str, str] = {}      # name -> "module:Class" of every registered engine
 
 
-def register(engine: Engine) -> Engine:
-    """Add an engine to the registry (its name must be new unless it replaces the same class)."""
+def register(engine: Engine, replace: bool = False) -> Engine:
+    """Add an engine to the registry. A name already taken by another class is refused unless
+    replace=True; registering the same class again is a no-op."""
     if not engine.name or not engine.kinds or engine.Options is None:
         raise ValueError("an engine needs a name, the problem kinds it runs and an Options dataclass")
+    old = ENGINES.get(engine.name)
+    if old is not None and type(old) is not type(engine) and not replace:
+        raise ValueError(f"engine name {engine.name!r} is taken by {type(old).__qualname__}")
     ENGINES[engine.name] = engine
+    _ORIGIN[engine.name] = f"{type(engine).__module__}:{type(engine).__qualname__}"
     return engine
 
 
 def unregister(name: str) -> None:
     ENGINES.pop(name, None)
+    _ORIGIN.pop(name, None)
+
+
+def external_engines() -> dict:
+    """{name: "module:Class"} of the registered engines that are not built in: what a worker
+    process must import to run them (see load_engines)."""
+    return {n: o for n, o in _ORIGIN.items() if n not in _LAZY}
+
+
+def load_engines(origins: dict) -> None:
+    """Import and register engines by their "module:Class" origins (a worker's initializer)."""
+    import importlib
+    for name, origin in (origins or {}).items():
+        if name in ENGINES:
+            continue
+        mod, cls = origin.split(":")
+        register(getattr(importlib.import_module(mod), cls)())
 
 
 def _load_builtin(name):
