@@ -78,7 +78,7 @@ def simulate(case, engine: str | None = None, links: int = 32, layout: str | Non
     """
     from ..multibody.record import Trajectory
     from .study import execute_run, make_spec, run_metrics
-    from .engines import default_engine, get_engine
+    from ..multibody.engine import default_engine, get_engine
     c = get_case(case) if isinstance(case, str) else case
     eng = get_engine(engine or default_engine(c.kind))
     spec = make_spec(c, eng.name, links, layout or eng.default_layout, "full", dt, overrides, options, t_end)
@@ -106,7 +106,7 @@ def converge(case, engine: str | None = None, links=None, layouts=None, tier: st
     jobs : int
         Local processes.
     cache_dir : path, optional
-        Run cache directory; None disables the cache.
+        Run cache directory; None (the default) runs without a cache.
     floors : bool
         Also probe the error floors at the finest N (dt/2; 10 c_lat for MuJoCo's drag model).
 
@@ -119,7 +119,7 @@ def converge(case, engine: str | None = None, links=None, layouts=None, tier: st
     from .cache import RunCache
     from .executors import make_executor
     from .study import run_study
-    from .engines import default_engine
+    from ..multibody.engine import default_engine
     c = get_case(case) if isinstance(case, str) else case
     ex = make_executor(jobs)
     try:
@@ -131,12 +131,29 @@ def converge(case, engine: str | None = None, links=None, layouts=None, tier: st
 
 
 def validate(quick: bool = True, out: str = "report", jobs: int = 2, cases=None, engines=None,
-             cache_dir=None) -> int:
+             cache_dir=None, no_cache: bool = False) -> int:
     """Run the validation report (``activerod validate``) and return its exit status.
 
-    Writes ``out/report.html``, ``out/metrics.json`` and the figures. Returns 0 when no requirement
-    fails, 1 otherwise.
+    Parameters
+    ----------
+    quick : bool
+        The quick tier (small N, short horizons) instead of the full one.
+    out : path
+        Output directory: ``report.html``, ``metrics.json`` and the figures are written there.
+    jobs : int
+        Local processes.
+    cases, engines : sequence of str, optional
+        Only these cases / engines ('continuum' for the continuum checks).
+    cache_dir : path, optional
+        Run cache directory (default ``.activerod-cache`` or ``$ACTIVEROD_CACHE``).
+    no_cache : bool
+        Neither read nor write the run cache.
+
+    Returns
+    -------
+    int
+        0 when no requirement fails and no run fails, 1 otherwise (the CLI's exit status).
     """
     from .report import validate as _validate
     return _validate(quick=quick, out=out, jobs=jobs, cases=cases, engines=engines, cache_dir=cache_dir,
-                     no_cache=cache_dir is None and False)
+                     no_cache=no_cache)

@@ -40,5 +40,33 @@ def continuum_output(case, overrides=None, times=None, n_panels=400, n_time=801)
         out["path"] = {"xi": xi.tolist(), "k": cp.k(xi).tolist(), "x": pts[:, 0].tolist(), "y": pts[:, 1].tolist()}
         dtm = sol.driving_terms
         out["driving_terms"] = {k: np.asarray(v).tolist() for k, v in dtm.items()}
+        out["lateral_budget"] = lateral_budgets(case, overrides, sol)
     out["residuals"] = continuum_residuals(case, params, sol, fields)
     return out, sol, fields
+
+
+def lateral_budgets(case, overrides, sol) -> dict:
+    """The lateral-force budget (continuum.budget) of the paper's model and of the tail-free
+    variant: {tail: LateralBudget.to_dict()}; the solved variant is reused."""
+    from ..continuum.budget import lateral_budget
+    out = {}
+    for tail in ("paper", "free"):
+        if tail == sol.problem.tail:
+            other = sol
+        else:
+            other = solve_continuum(case.problem({**(overrides or {}), "tail": tail}))
+        out[tail] = lateral_budget(other).to_dict()
+    return out
+
+
+def budget_lines(doc: dict) -> list:
+    """One line per continuum variant: the lateral friction coefficient the gait needs."""
+    lines = []
+    for tail, b in (doc.get("lateral_budget") or {}).items():
+        name = "paper's model" if tail == "paper" else "tail-free model"
+        note = "" if b["status"] == "completed" else f" (run {b['status']}: not meaningful)"
+        lines.append(f"  lateral budget, {name}: mu_lat_required = {b['mu_lat_required']:.3g} "
+                     f"(max |f| = {b['max_f']:.3g} N/m at t = {b['t_max_f']:.3g} s); "
+                     f"|H(0)| <= {b['max_tail_force']:.3g} N, |H(L)| <= {b['max_head_force']:.3g} N, "
+                     f"|M(0)| <= {b['max_tail_couple']:.3g} N m{note}")
+    return lines
