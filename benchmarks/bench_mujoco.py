@@ -1,13 +1,16 @@
-"""Cost of the MuJoCo plane chain (multibody.mujoco_plane): simulate()'s loop against bare mj_step.
+"""Cost of the MuJoCo plane chains: the re-aimed model's loop and the native chain's rollout against bare mj_step.
 
 For N = 16, 32, 64, 128 on the serpentine-bend case (alpha_bend + min-norm steering, Rod.snake()):
 steps/s of simulate()'s loop (its own wall clock, setup excluded); of mujoco.mj_step inside that
 same run (the loop times its mj_step calls: the bare engine rate on the very states of the run);
 and of mujoco.mj_step called back to back on the same model from the same initial state (rest
-angles frozen, no friction update). Then one serpentine period (4.33 s) at N = 64, wall time.
-Goals: loop <= 1.5 x bare at N = 64; the N = 64 period in < 5 s.
+angles frozen, no friction update). Then one serpentine period (4.33 s) at N = 64, wall time. Then
+the MuJoCo-native drag chain (multibody.mujoco_native) at N = 64: its rollout against mj_step(m, d,
+n) on the same model from the same state, and a 16-member c_lat sweep batched through rollout
+(2 threads) against the same runs one after another.
+Goals at N = 64: reference loop <= 1.3 x bare; native <= 1.1 x bare; the batched sweep faster.
 
-    python benchmarks/bench_mujoco.py [--links 16 32 64 128] [--horizon 0.5] [--repeat 3]
+    python benchmarks/bench_mujoco.py [--links 16 32 64 128] [--horizon 0.5] [--repeat 3] [--sweep 16]
 
 Timings are wall clock: on a shared machine take the best of --repeat runs.
 """
@@ -27,6 +30,7 @@ from activerod.continuum.paths import Sinusoid  # noqa: E402
 from activerod.continuum.problems import FreePathProblem  # noqa: E402
 from activerod.continuum.rod import Rod  # noqa: E402
 from activerod.continuum.steering import serpentine  # noqa: E402
+from activerod.multibody import mujoco_native  # noqa: E402
 from activerod.multibody.mujoco_plane import prepare  # noqa: E402
 
 
@@ -53,13 +57,41 @@ def bare_rate(N: int, steps: int) -> float:
     return steps / (time.perf_counter() - t0)
 
 
+def native_ratio(N: int, horizon: float) -> tuple[float, float, int, float]:
+    """(run s, bare mj_step s, steps, rollout s) for the native chain's run of `horizon`: the run
+    (drive table, rollout, records), mj_step(m, d, steps) on the same model, the rollout alone."""
+    run = mujoco_native.prepare(problem(horizon), N)
+    steps = run.inner.nsteps
+    t0 = time.perf_counter()
+    tr = run.run()
+    t_run = time.perf_counter() - t0
+    bare = mujoco_native.prepare(problem(horizon), N)
+    t0 = time.perf_counter()
+    mujoco.mj_step(bare.model, bare.data, steps)
+    return t_run, time.perf_counter() - t0, tr.diagnostics["steps"], tr.diagnostics["mj_step_s"]
+
+
+def sweep(N: int, horizon: float, members: int) -> tuple[float, float]:
+    """(batched s, one-by-one s) of a c_lat sweep of `members` native runs, 1e4..1e6 N s/m^2."""
+    c_lats = [10 ** (4 + 2 * k / max(1, members - 1)) for k in range(members)]
+    runs = [mujoco_native.prepare(problem(horizon), N, c_lat=c) for c in c_lats]
+    t0 = time.perf_counter()
+    mujoco_native.run_batch(runs, nthread=2)
+    t_batch = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    for c in c_lats:
+        mujoco_native.simulate(problem(horizon), N, c_lat=c)
+    return t_batch, time.perf_counter() - t0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--links", type=int, nargs="+", default=[16, 32, 64, 128])
     ap.add_argument("--horizon", type=float, default=0.5, help="simulated time of the rate runs, s")
     ap.add_argument("--repeat", type=int, default=3, help="best of this many runs")
+    ap.add_argument("--sweep", type=int, default=16, help="members of the batched c_lat sweep (0: skip)")
     args = ap.parse_args(argv)
-    print(f"MuJoCo {mujoco.__version__}; serpentine-bend, c_lat default, layout end-corrected")
+    print(f"MuJoCo {mujoco.__version__}; serpentine-bend, c_lat default, layout uniform (the default)")
     print(f"{'N':>5} {'dt [s]':>9} {'loop':>8} {'in-run':>8} {'bare':>8} {'loop/in-run':>12} {'loop/bare':>10}"
           f"   (steps/s)")
     ratios = {}
@@ -81,7 +113,14 @@ def main(argv=None) -> int:
     print(f"one period ({period:.2f} s) at N = 64: {best:.2f} s wall (status {traj.status}); goal < 5 s")
     if 64 in ratios:
         print(f"loop / in-run mj_step at N = 64: {ratios[64][0]:.2f}, loop / back-to-back mj_step: "
-              f"{ratios[64][1]:.2f}; goal <= 1.5")
+              f"{ratios[64][1]:.2f}; goal <= 1.3")
+    t_run, t_bare, steps, t_roll = min(native_ratio(64, args.horizon) for _ in range(args.repeat))
+    print(f"native chain N = 64, {steps} steps: run {t_run:.3f} s (rollout {t_roll:.3f} s), bare mj_step "
+          f"{t_bare:.3f} s; run / bare {t_run / t_bare:.2f}, rollout / bare {t_roll / t_bare:.2f}; goal <= 1.1")
+    if args.sweep:
+        t_batch, t_one = sweep(64, args.horizon, args.sweep)
+        print(f"c_lat sweep, {args.sweep} native runs at N = 64, {args.horizon:g} s each: batched (rollout, 2 "
+              f"threads) {t_batch:.2f} s, one by one {t_one:.2f} s, ratio {t_one / t_batch:.2f}")
     return 0
 
 

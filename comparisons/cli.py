@@ -26,7 +26,7 @@ EPILOG = "Units are SI throughout. Run `activerod cases` for the case names."
 
 # commands that live in their own modules: each module has add_command(subparsers), which adds
 # its subparser and sets func (and, optionally, a module-level docstring line for --help)
-COMMAND_MODULES = ()
+COMMAND_MODULES = ("cmd_export", "cmd_metrics", "cmd_animate")
 
 
 class UsageError(Exception):

@@ -173,7 +173,8 @@ class Engine:
 ENGINES: dict[str, Engine] = {}
 # the built-in engines, imported when first asked for (name -> module, class)
 _LAZY = {"pymunk": ("activerod.multibody.pymunk_channel", "PymunkEngine"),
-         "mujoco": ("activerod.multibody.mujoco_plane", "MujocoEngine")}
+         "mujoco": ("activerod.multibody.mujoco_plane", "MujocoEngine"),
+         "mujoco-native": ("activerod.multibody.mujoco_native", "NativeEngine")}
 _ORIGIN: dict[str, str] = {}      # name -> "module:Class" of every registered engine
 
 

@@ -15,20 +15,22 @@ import mujoco
 
 from ..continuum.rod import G_ACCEL, require
 from .chain import build_chain
+from .mujoco_model import (FRICTION_TIMECONST, NOSLIP_ITERATIONS, SOLVER, add_keyframe, build_spec,  # noqa: F401
+                           set_options, solver_settings)
 from .record import Snapshot, SimulationError, Trajectory
 
-FRICTIONS = ("drag", "contact")
-STRUCTURES = ("links", "serial")
-TAIL_TREATMENTS = (None, "tail-pair", "tail-stiff", "tail-skid")
+FRICTIONS = ("drag", "contact")      # MujocoEngine's friction models
+MODELS = FRICTIONS + ("native",)     # and the MuJoCo-native drag chain (multibody.mujoco_native)
 
 C_LAT = 1e5            # N s/m^2, default lateral drag per unit length (see docs/chains-free-path.md)
-V_EPS = 1e-3           # m/s, velocity scale of the regularised Coulomb friction gamma tanh(v/V_EPS)
-DT = 1e-3              # s, the largest default time step (default_dt)
+DT = 1e-3              # s, the largest default time step of the drag model (default_dt)
+DT_CONTACT = 5e-4      # s, the largest default time step of the contact model (default_dt)
 RECORD_DT = 0.01       # s, default spacing of the recorded time series
 REST_DT = 0.04         # s, default spacing of the exact evaluations of alpha (RestAngles)
 SPEED_LIMIT = 100.0    # a link faster than SPEED_LIMIT * max(s0dot_init, 1 m/s) is a blow-up
-GAP_LIMIT = 0.05       # a joint gap larger than GAP_LIMIT * ds is a blow-up ('links' structure)
-ENERGY_LIMIT = 0.2     # |E - E0 - W + D| beyond ENERGY_LIMIT x (energy scale, _Run.run) is a blow-up (drag)
+GAP_LIMIT = 0.05       # a joint gap larger than GAP_LIMIT * ds is a blow-up
+STALL_SPEED = 1e-6     # m/s, s0' at or below it is a stop (a stopping chain falls from 1e-3 m/s to it in ~10 steps)
+ENERGY_LIMIT = 0.2     # |E - E0 - W + D| beyond ENERGY_LIMIT x (energy scale, _Run) is a blow-up (drag)
 
 _HINGE, _SLIDE = mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE
 
@@ -40,241 +42,140 @@ class PlaneChain:
     (N,) of the centres [m/s], omega (N,) [rad/s]. Link i runs from node i (s = node_s[i]) to node
     i+1; its left normal is b_i = (-sin theta_i, cos theta_i).
 
-    structure 'links' (default): one body per link with, in this order, a slide along the body
-    frame's x, a slide along its y (and a vertical slide for friction='contact'), a hinge about z,
-    all at the link centre. The body frame's angle phi_i (body_quat) is re-aimed before every step
-    at the link's drag heading, so that the two slides are the link's axial and lateral motions:
-    the lateral drag is plain dof damping (implicit in the step, diagonal and cheap), the axial
-    friction's slope too. theta = phi + hinge angle; centre = body_pos + R(phi) (q_x, q_y). Links
-    are joined by site <connect> constraints; bending by fixed tendons theta_{j+1} - theta_j with
-    stiffness c_j and springlength = rest angle - (phi_{j+1} - phi_j). Drag points off the link
-    centre (tail treatments) are fixed tendons (lateral slide + x hinge) with damping.
-    structure 'serial': a kinematic tree rooted at the tail node, hinge angles relative (theta =
-    cumsum), bending by hinge stiffness with qpos_spring, the drag by site actuators with an affine
-    velocity bias. Kept for the measurements of docs/chains-free-path.md.
+    One body per link with, in this order, a slide along the body frame's x, a slide along its y
+    (and a vertical slide for friction='contact'), a hinge about z, all at the link centre. The body
+    frame's angle phi_i (body_quat) is re-aimed before every step at the link's drag heading
+    theta + omega dt/2, so that the two slides are the link's axial and lateral motions: the lateral
+    drag is plain dof damping c_lat l on the y slide (implicit in the step), the axial Coulomb
+    friction gamma l is the x slide's frictionloss. theta = phi + hinge angle; centre = body_pos +
+    R(phi) (q_x, q_y). Links are joined by site <connect> constraints; bending by fixed tendons
+    theta_{j+1} - theta_j with stiffness c_j and springlength = rest angle - (phi_{j+1} - phi_j).
+    friction 'contact' and 'native' are multibody.mujoco_model's fixed-frame chains (frames along
+    the initial links, `frames` = (theta0, centre0)), driven through ctrl.
     """
 
     def __init__(self, chain, dt: float, friction: str = "drag", c_lat: float = C_LAT,
-                 structure: str = "links", integrator: str | None = None, drag_points=None,
-                 v_eps: float = V_EPS, contact_opts: dict | None = None):
+                 contact_opts: dict | None = None, frames=None):
         self.chain, self.N, self.dt = chain, chain.N, float(dt)
-        self.friction, self.structure, self.c_lat, self.v_eps = friction, structure, float(c_lat), float(v_eps)
-        if integrator is None:
-            integrator = "discrete" if structure == "links" else "implicitfast"
-        self.integrator = integrator
+        self.friction, self.c_lat = friction, float(c_lat)
+        self.drag = friction == "drag"              # the re-aimed drag model
+        if frames is None:
+            frames = (np.zeros(chain.N), np.stack([chain.link_centre_s, np.zeros(chain.N)], axis=1))
+        self.frames = frames
         self.l = chain.link_lengths.astype(float)
         self.m = chain.link_mass.astype(float)
         self.I = chain.link_inertia.astype(float)
         self.gamma = chain.rod.gamma
         self.joint_c = chain.joint_stiffness.astype(float)
-        # drag points: link index, offset from the link centre along the link [m], coefficient [N s/m]
-        if drag_points is None:
-            drag_points = [(i, 0.0, self.c_lat * li) for i, li in enumerate(self.l)]
-        self.drag_link = np.array([p[0] for p in drag_points], dtype=int)
-        self.drag_x = np.array([p[1] for p in drag_points], dtype=float)
-        self.drag_c = np.array([p[2] for p in drag_points], dtype=float)
-        self.centred = (len(self.drag_link) == self.N and not np.any(self.drag_x)
-                        and np.array_equal(self.drag_link, np.arange(self.N)))
+        self.drag_c = self.c_lat * self.l                   # N s/m, lateral drag of each link
         self.contact_opts = dict(contact_opts or {})
-        self.links = structure == "links"
-        self.drag = friction == "drag"
         self.model = self._compile()
         self.data = mujoco.MjData(self.model)
         self._index()
 
     # ---- model ----------------------------------------------------------------------------
     def _compile(self):
-        ch, N, l = self.chain, self.N, self.l
-        contact = self.friction == "contact"
+        if not self.drag:
+            self.spec = build_spec(self.chain, self.dt, self.friction, self.c_lat, self.contact_opts, *self.frames)
+            return self.spec.compile()
         spec = mujoco.MjSpec()
         spec.modelname = "activerod-plane"
         spec.compiler.degree = False          # angles in radians (rest angles, springref)
-        opt = spec.option
-        opt.timestep = self.dt
-        opt.integrator = getattr(mujoco.mjtIntegrator, "mjINT_" + self.integrator.upper())
-        opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET   # a blow-up must stop, not reset
-        if contact:
-            opt.gravity = [0.0, 0.0, -G_ACCEL]
-            opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
-        else:
-            opt.gravity = [0.0, 0.0, 0.0]
-            opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
-        sc = ch.link_centre_s
-        parent = spec.worldbody
-        if contact:
-            spec.worldbody.add_geom(name="ground", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 1],
-                                    contype=0, conaffinity=0)
-        for i in range(N):
-            if self.links:
-                b = spec.worldbody.add_body(name=f"link{i}", pos=[sc[i], 0.0, 0.0])
-                b.add_joint(name=f"x{i}", type=_SLIDE, axis=[1, 0, 0])
-                b.add_joint(name=f"y{i}", type=_SLIDE, axis=[0, 1, 0])
-                if contact:
-                    b.add_joint(name=f"z{i}", type=_SLIDE, axis=[0, 0, 1])
-                b.add_joint(name=f"th{i}", type=_HINGE, axis=[0, 0, 1])
-                origin = 0.0                     # body frame at the link centre
-            else:
-                b = parent.add_body(name=f"link{i}", pos=[0.0 if i == 0 else l[i - 1], 0.0, 0.0])
-                if i == 0:
-                    b.add_joint(name="x0", type=_SLIDE, axis=[1, 0, 0])
-                    b.add_joint(name="y0", type=_SLIDE, axis=[0, 1, 0])
-                    b.add_joint(name="th0", type=_HINGE, axis=[0, 0, 1])
-                else:
-                    b.add_joint(name=f"th{i}", type=_HINGE, axis=[0, 0, 1],
-                                stiffness=[float(ch.joint_stiffness[i - 1]), 0.0, 0.0])
-                origin = 0.5 * l[i]              # body frame at the link's tail node
-                parent = b
-            b.explicitinertial = True
-            b.mass = float(self.m[i])
-            b.ipos = [origin, 0.0, 0.0]
-            Ii = max(float(self.I[i]), 1e-12)
-            b.inertia = [Ii, Ii, Ii]
-            b.add_site(name=f"tail{i}", pos=[origin - 0.5 * l[i], 0.0, 0.0])
-            b.add_site(name=f"head{i}", pos=[origin + 0.5 * l[i], 0.0, 0.0])
-            if not self.links:
-                b.add_site(name=f"ax{i}", pos=[origin, 0.0, 0.0])
-            if contact:
-                self._add_skate(b, i, origin)
-        if self.links:
-            for j in range(N - 1):
-                e = spec.add_equality(type=mujoco.mjtEq.mjEQ_CONNECT, objtype=mujoco.mjtObj.mjOBJ_SITE,
-                                      name1=f"head{j}", name2=f"tail{j + 1}")
-                e.solref = [2 * self.dt, 1.0]
-                e.solimp = [0.9999, 0.9999, 0.001, 0.5, 2.0]
-                t = spec.add_tendon(name=f"bend{j}", stiffness=[float(ch.joint_stiffness[j]), 0.0, 0.0],
-                                    springlength=[0.0, 0.0])
-                t.wrap_joint(f"th{j + 1}", 1.0)
-                t.wrap_joint(f"th{j}", -1.0)
-            if self.drag and not self.centred:
-                # lateral speed of a point x along the link: q_y' + x h' (the hinge angle stays
-                # within omega dt/2 of zero between re-aimings)
-                for k, (i, x, c) in enumerate(zip(self.drag_link, self.drag_x, self.drag_c)):
-                    t = spec.add_tendon(name=f"drag{k}", damping=[float(c), 0.0, 0.0])
-                    t.wrap_joint(f"y{i}", 1.0)
-                    if x:
-                        t.wrap_joint(f"th{i}", float(x))
-        if contact:
-            co = self.contact_opts
-            for i in range(N):
-                spec.add_pair(name=f"pair{i}", geomname1=f"skate{i}", geomname2="ground", condim=3,
-                              # MuJoCo clamps friction to mjMINMU = 1e-5: a frictionless rod
-                              # (gamma = 0, the turn case) slides with that residual friction
-                              friction=[max(co["mu"], 1e-5), co["mu_lat"], 0.0, 0.0, 0.0],
-                              solref=[co["timeconst"], 1.0], solimp=list(co["solimp"]))
-        elif not self.links:
-            for k, (i, x) in enumerate(zip(self.drag_link, self.drag_x)):
-                spec.body(f"link{i}").add_site(name=f"drag{k}", pos=[0.5 * l[i] + x, 0.0, 0.0])
-            # lateral no-slip: force -c (b . v_site) b, implicit through the affine velocity bias
-            for k, c in enumerate(self.drag_c):
-                a = spec.add_actuator(name=f"lat{k}", target=f"drag{k}", trntype=mujoco.mjtTrn.mjTRN_SITE,
-                                      gear=[0, 1, 0, 0, 0, 0], biastype=mujoco.mjtBias.mjBIAS_AFFINE)
-                a.gainprm[0] = 0.0
-                a.biasprm[2] = -float(c)
-            # longitudinal Coulomb friction, linearised about the current speed each step
-            for i in range(N):
-                a = spec.add_actuator(name=f"axial{i}", target=f"ax{i}", trntype=mujoco.mjtTrn.mjTRN_SITE,
-                                      gear=[1, 0, 0, 0, 0, 0], biastype=mujoco.mjtBias.mjBIAS_AFFINE)
-                a.gainprm[0] = 0.0
+        set_options(spec.option, self.dt, self.friction)
+        for i in range(self.N):
+            self._add_link(spec, i)
+        for j in range(self.N - 1):
+            e = spec.add_equality(type=mujoco.mjtEq.mjEQ_CONNECT, objtype=mujoco.mjtObj.mjOBJ_SITE,
+                                  name1=f"head{j}", name2=f"tail{j + 1}")
+            e.solref = [2 * self.dt, 1.0]
+            e.solimp = [0.9999, 0.9999, 0.001, 0.5, 2.0]
+            t = spec.add_tendon(name=f"bend{j}", stiffness=[float(self.joint_c[j]), 0.0, 0.0],
+                                springlength=[0.0, 0.0])
+            t.wrap_joint(f"th{j + 1}", 1.0)
+            t.wrap_joint(f"th{j}", -1.0)
         self.spec = spec
         return spec.compile()
 
-    def _add_skate(self, body, i, origin):
-        co = self.contact_opts
-        r, h, tilt = co["skate_radius"], co["skate_half_length"], co["skate_tilt"]
-        # a mini capsule along the link axis, tilted up by `tilt` so that only its rear cap touches
-        # the plane, below the link centre: one contact per link, first friction axis along the link
-        cx = origin + h * math.cos(tilt)
-        cz = h * math.sin(tilt)
-        quat = np.zeros(4)
-        mujoco.mju_axisAngle2Quat(quat, np.array([0.0, 1.0, 0.0]), math.pi / 2 - tilt)
-        body.add_geom(name=f"skate{i}", type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[r, h, 0],
-                      pos=[cx, 0.0, cz], quat=quat.tolist(), contype=0, conaffinity=0, mass=0.0,
-                      density=0.0)
-        body.pos = [body.pos[0], body.pos[1], r]
+    def _add_link(self, spec, i):
+        li = float(self.l[i])
+        b = spec.worldbody.add_body(name=f"link{i}", pos=[float(self.chain.link_centre_s[i]), 0.0, 0.0])
+        # axial Coulomb friction gamma l, lateral no-slip as damping c_lat l
+        b.add_joint(name=f"x{i}", type=_SLIDE, axis=[1, 0, 0], frictionloss=float(self.gamma * li),
+                    solref_friction=[FRICTION_TIMECONST * self.dt, 1.0])
+        b.add_joint(name=f"y{i}", type=_SLIDE, axis=[0, 1, 0], damping=float(self.drag_c[i]))
+        b.add_joint(name=f"th{i}", type=_HINGE, axis=[0, 0, 1])
+        b.explicitinertial = True
+        b.mass = float(self.m[i])
+        b.ipos = [0.0, 0.0, 0.0]
+        Ii = max(float(self.I[i]), 1e-12)
+        b.inertia = [Ii, Ii, Ii]
+        b.add_site(name=f"tail{i}", pos=[-0.5 * li, 0.0, 0.0])
+        b.add_site(name=f"head{i}", pos=[0.5 * li, 0.0, 0.0])
 
     def _index(self):
         m, N = self.model, self.N
-        jid = lambda name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
-        qadr = lambda name: int(m.jnt_qposadr[jid(name)])
-        vadr = lambda name: int(m.jnt_dofadr[jid(name)])
-        self.qth = np.array([qadr(f"th{i}") for i in range(N)])
-        self.vth = np.array([vadr(f"th{i}") for i in range(N)])
+        self.k = 3 if self.drag else 4
         self.body = np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"link{i}") for i in range(N)])
-        if self.links:
-            self.k = 4 if self.friction == "contact" else 3
-            # one body per link, its joints contiguous: (N, k) views of qpos, qvel, qfrc_applied
-            assert np.array_equal(self.qth, np.arange(N) * self.k + self.k - 1)
-            assert np.array_equal(self.vth, np.arange(N) * self.k + self.k - 1)
-            self.Q = self.data.qpos.reshape(N, self.k)
-            self.V = self.data.qvel.reshape(N, self.k)
-            self.QF = self.data.qfrc_applied.reshape(N, self.k)
-            self.p0 = self.model.body_pos[self.body, :2].copy()       # (N, 2) body origins
-            self._p0x, self._p0y = self.p0[:, 0].copy(), self.p0[:, 1].copy()
-            self.phi = np.zeros(N)                                     # body frame angles
-            self._cphi, self._sphi = np.ones(N), np.zeros(N)
-            b0 = int(self.body[0])
-            assert np.array_equal(self.body, np.arange(b0, b0 + N))
-            self._quat = self.model.body_quat[b0:b0 + N]              # a view: bodies are contiguous
-            self.model.body_simple[self.body] = 0      # the body frames turn: no shortcuts
-            self.vx_dof = np.arange(N) * self.k
-            self.vy_dof = self.vx_dof + 1
-            self.vz = self.vx_dof + 2 if self.k == 4 else None
-            self._lengthspring = self.model.tendon_lengthspring[: N - 1]   # the bending tendons, a view
-            if self.drag:
-                if self.centred:
-                    m.dof_damping[self.vy_dof] = self.drag_c
-        else:
-            self.ax_act = np.arange(len(self.drag_c), len(self.drag_c) + N) if self.drag else None
-            sid = lambda name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, name)
-            if self.drag:
-                self.drag_site = np.array([sid(f"drag{k}") for k in range(len(self.drag_c))], dtype=int)
-                self.ax_site = np.array([sid(f"ax{i}") for i in range(N)], dtype=int)
-                # the drag frames turn each step (site_quat): MuJoCo must not take them as the body frame
-                m.site_sameframe[self.drag_site] = mujoco.mjtSameFrame.mjSAMEFRAME_NONE
-                m.site_sameframe[self.ax_site] = mujoco.mjtSameFrame.mjSAMEFRAME_NONE
+        th_adr = [int(m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"th{i}")]) for i in range(N)]
+        # one body per link, its joints contiguous: (N, k) views of qpos, qvel
+        assert np.array_equal(th_adr, np.arange(N) * self.k + self.k - 1) and m.nq == m.nv == N * self.k
+        self.Q = self.data.qpos.reshape(N, self.k)
+        self.V = self.data.qvel.reshape(N, self.k)
+        self.p0 = self.model.body_pos[self.body, :2].copy()       # (N, 2) body origins
+        self._p0x, self._p0y = self.p0[:, 0].copy(), self.p0[:, 1].copy()
+        self.phi = self._frame_angles()                            # body frame angles
+        b0 = int(self.body[0])
+        assert np.array_equal(self.body, np.arange(b0, b0 + N))
+        self._quat = self.model.body_quat[b0:b0 + N]              # a view: bodies are contiguous
+        self.model.body_simple[self.body] = 0      # the body frames turn: no shortcuts
+        self.vz = np.arange(N) * self.k + 2 if not self.drag else None
+        self._lengthspring = self.model.tendon_lengthspring[: N - 1]   # the bending tendons, a view
+        self._ctrl = self.data.ctrl[: N - 1]                         # their actuators (fixed frames)
+
+    def freeze(self) -> None:
+        """Fixed-frame models: make the model its own MJCF file. The current state becomes the
+        keyframe 'initial', the model is recompiled from the XML (self.xml) and reset to it, so that
+        the run and a file-loaded model start from the same numbers (the file holds decimals)."""
+        add_keyframe(self.spec, self.data)
+        self.xml = self.spec.to_xml()
+        self.model = mujoco.MjModel.from_xml_string(self.xml)
+        self.data = mujoco.MjData(self.model)
+        mujoco.mj_resetDataKeyframe(self.model, self.data, 0)
+        self._index()
+        mujoco.mj_forward(self.model, self.data)
+
+    def friction_force(self) -> np.ndarray:
+        """(N,) axial Coulomb force [N] on each link's axial slide in the last step (drag model): the
+        frictionloss rows of the constraint solve (after noslip), in link order; 0 where none."""
+        d, N = self.data, self.N
+        f = np.zeros(N)
+        if self.gamma > 0:
+            rows = slice(d.ne, d.ne + d.nf)
+            f[d.efc_id[rows] // self.k] = d.efc_force[rows]
+        return f
 
     # ---- state in link variables ---------------------------------------------------------------
     def state(self):
         """theta, cx, cy, vx, vy, omega (copies) of the current data."""
-        d = self.data
-        if self.links:
-            Q, V, phi = self.Q, self.V, self.phi
-            c, s = self._cphi, self._sphi
-            th = phi + Q[:, -1]
-            cx = self._p0x + c * Q[:, 0] - s * Q[:, 1]
-            cy = self._p0y + s * Q[:, 0] + c * Q[:, 1]
-            vx = c * V[:, 0] - s * V[:, 1]
-            vy = s * V[:, 0] + c * V[:, 1]
-            return th, cx, cy, vx, vy, V[:, -1].copy()
-        th, centre, vc, om = self._serial_state(d.qpos, d.qvel, None)
-        return th, centre[:, 0], centre[:, 1], vc[:, 0].copy(), vc[:, 1].copy(), om
+        Q, V, phi = self.Q, self.V, self.phi
+        c, s = np.cos(phi), np.sin(phi)
+        th = phi + Q[:, -1]
+        cx = self._p0x + c * Q[:, 0] - s * Q[:, 1]
+        cy = self._p0y + s * Q[:, 0] + c * Q[:, 1]
+        vx = c * V[:, 0] - s * V[:, 1]
+        vy = s * V[:, 0] + c * V[:, 1]
+        return th, cx, cy, vx, vy, V[:, -1].copy()
 
     def link_state(self):
         """theta, centre (N, 2), vc (N, 2), omega."""
         th, cx, cy, vx, vy, om = self.state()
         return th, np.stack([cx, cy], axis=1), np.stack([vx, vy], axis=1), om
 
-    def _serial_state(self, qpos, qvel, theta_for_velocity):
-        l = self.l
-        theta = np.cumsum(qpos[self.qth])
-        omega = np.cumsum(qvel[self.vth])
-        th_v = theta if theta_for_velocity is None else theta_for_velocity
-        t = np.stack([np.cos(theta), np.sin(theta)], axis=1)
-        tv = np.stack([np.cos(th_v), np.sin(th_v)], axis=1)
-        bv = np.stack([-tv[:, 1], tv[:, 0]], axis=1)
-        nodes = np.vstack([[qpos[0], qpos[1]], np.array([qpos[0], qpos[1]]) + np.cumsum(l[:, None] * t, axis=0)])
-        centre = 0.5 * (nodes[:-1] + nodes[1:])
-        du = (omega * l)[:, None] * bv
-        u = np.vstack([[qvel[0], qvel[1]], np.array([qvel[0], qvel[1]]) + np.cumsum(du, axis=0)])
-        vc = u[:-1] + 0.5 * du
-        return theta, centre, vc, omega
-
-    def aim(self, th, cx, cy, vx, vy, om, phi, c=None, s=None):
-        """'links': turn the body frames to the angles phi (c, s: their cosines and sines if known),
-        rewriting the coordinates of the same state (theta, centres, velocities) in them."""
+    def aim(self, th, cx, cy, vx, vy, om, phi):
+        """Turn the body frames to the angles phi, rewriting the coordinates of the same state
+        (theta, centres, velocities) in them."""
         Q, V = self.Q, self.V
-        if c is None:
-            c, s = np.cos(phi), np.sin(phi)
+        c, s = np.cos(phi), np.sin(phi)
         q = self._quat
         q[:, 0] = np.cos(0.5 * phi)
         q[:, 3] = np.sin(0.5 * phi)
@@ -285,26 +186,14 @@ class PlaneChain:
         V[:, 0] = c * vx + s * vy
         V[:, 1] = c * vy - s * vx
         V[:, -1] = om
-        self.phi = phi
-        self._cphi, self._sphi = c, s
+        self.phi = np.array(phi, dtype=float)
 
     def set_state(self, theta, centre, vc, omega):
         """Write link variables into the data (body frames along the links) and run mj_forward."""
-        d = self.data
-        d.qpos[:] = 0.0
-        d.qvel[:] = 0.0
+        self.data.qpos[:] = 0.0
+        self.data.qvel[:] = 0.0
         theta = np.asarray(theta, dtype=float)
-        if self.links:
-            self.aim(theta, centre[:, 0], centre[:, 1], vc[:, 0], vc[:, 1], np.asarray(omega, float), theta)
-        else:
-            t0 = np.array([math.cos(theta[0]), math.sin(theta[0])])
-            b0 = np.array([-t0[1], t0[0]])
-            tail = centre[0] - 0.5 * self.l[0] * t0
-            u0 = vc[0] - 0.5 * self.l[0] * omega[0] * b0
-            d.qpos[0], d.qpos[1] = tail
-            d.qpos[self.qth] = np.concatenate([[theta[0]], np.diff(theta)])
-            d.qvel[0], d.qvel[1] = u0
-            d.qvel[self.vth] = np.concatenate([[omega[0]], np.diff(omega)])
+        self.aim(theta, centre[:, 0], centre[:, 1], vc[:, 0], vc[:, 1], np.asarray(omega, float), theta)
         mujoco.mj_forward(self.model, self.data)
 
     def nodes(self, theta, centre):
@@ -313,44 +202,28 @@ class PlaneChain:
         tails = centre - 0.5 * self.l[:, None] * t
         return np.vstack([tails, centre[-1] + 0.5 * self.l[-1] * t[-1]])
 
+    def _frame_angles(self):
+        q = self.model.body_quat[self.body]
+        return 2.0 * np.arctan2(q[:, 3], q[:, 0])
+
     def rest_angles_set(self, rest):
-        if self.links:
-            phi = self.phi
-            sl = rest - (phi[1:] - phi[:-1])
-            ls = self._lengthspring
-            ls[:, 0] = sl
-            ls[:, 1] = sl
+        sl = rest - (self.phi[1:] - self.phi[:-1])
+        if self.drag:
+            self._lengthspring[:, 0] = sl
+            self._lengthspring[:, 1] = sl
         else:
-            self.model.qpos_spring[self.qth[1:]] = rest
+            self._ctrl[:] = sl
 
-    def velocity_at(self, theta, qvel):
-        """Centre velocities and omega from qvel with the link frames of angles theta ('serial':
-        the step applies the tree's Jacobian at the configuration at its start)."""
-        if self.links:
-            V = qvel.reshape(self.N, self.k)
-            c, s = np.cos(self.phi), np.sin(self.phi)
-            return np.stack([c * V[:, 0] - s * V[:, 1], s * V[:, 0] + c * V[:, 1]], axis=1), V[:, -1].copy()
-        l = self.l
-        omega = np.cumsum(qvel[self.vth])
-        b = np.stack([-np.sin(theta), np.cos(theta)], axis=1)
-        du = (omega * l)[:, None] * b
-        u0 = np.array([qvel[0], qvel[1]])
-        u = np.vstack([u0, u0 + np.cumsum(du, axis=0)])
-        return u[:-1] + 0.5 * du, omega
-
-    def velocity_matrix(self, theta):
-        """Linear maps qvel -> (centre velocities (N, 2), omega (N,)) at link angles theta, as dense
-        matrices (for the initial projection)."""
-        nv = self.model.nv
-        VX = np.zeros((self.N, nv))
-        VY = np.zeros((self.N, nv))
-        W = np.zeros((self.N, nv))
-        e = np.zeros(nv)
-        for k in range(nv):
-            e[:] = 0.0
-            e[k] = 1.0
-            vc, om = self.velocity_at(theta, e)
-            VX[:, k], VY[:, k], W[:, k] = vc[:, 0], vc[:, 1], om
+    def velocity_matrix(self):
+        """Linear maps qvel -> (centre velocities (N, 2), omega (N,)) in the current body frames, as
+        dense (N, nv) matrices VX, VY, W (for the initial projection)."""
+        N, k, nv = self.N, self.k, self.model.nv
+        VX, VY, W = np.zeros((N, nv)), np.zeros((N, nv)), np.zeros((N, nv))
+        i = np.arange(N)
+        c, s = np.cos(self.phi), np.sin(self.phi)
+        VX[i, k * i], VX[i, k * i + 1] = c, -s
+        VY[i, k * i], VY[i, k * i + 1] = s, c
+        W[i, k * i + k - 1] = 1.0
         return VX, VY, W
 
 
@@ -406,47 +279,33 @@ def _contact_options(rod, chain, dt, user: dict | None) -> dict:
     return co
 
 
-def _drag_points(chain, c_lat, tail_treatment, tail_options):
-    """(link, offset from the link centre along the link [m], coefficient [N s/m]) of every lateral
-    drag point, for the tail treatments of simulate()."""
-    l = chain.link_lengths.astype(float)
-    pts = [(i, 0.0, c_lat * li) for i, li in enumerate(l)]
-    opt = {"factor": 100.0, "length": 0.05}
-    for k in (tail_options or {}):
-        require(k in opt, "tail_options", k, "one of " + ", ".join(opt))
-    opt.update(tail_options or {})
-    if tail_treatment == "tail-pair":
-        # the tail link's drag split onto its two ends: a free tail link can then carry a couple
-        pts[0] = (0, -0.5 * l[0], 0.5 * c_lat * l[0])
-        pts.insert(1, (0, 0.5 * l[0], 0.5 * c_lat * l[0]))
-    elif tail_treatment == "tail-stiff":
-        require(opt["factor"] > 0, "tail_options['factor']", opt["factor"], "> 0")
-        edge = opt["length"]
-        pts = [(i, x, c * (opt["factor"] if chain.link_centre_s[i] < edge else 1.0)) for i, x, c in pts]
-    elif tail_treatment == "tail-skid":
-        require(opt["length"] > 0, "tail_options['length']", opt["length"], "> 0 m")
-        # a skid on a rigid massless arm behind the tail, on the tail link's axis
-        pts.insert(0, (0, -0.5 * l[0] - opt["length"], c_lat * l[0]))
-    return pts, opt
 
+def default_dt(chain, friction: str = "drag") -> float:
+    """The default time step: DT (drag model) or DT_CONTACT (contact model), halved while above the
+    joint springs' explicit limit chain.stable_dt().
 
-def default_dt(chain) -> float:
-    """DT halved until it is below the joint springs' explicit limit chain.stable_dt(): past that
-    limit the 'discrete' integrator's iterative M + h^2 K solve stops converging (MuJoCo warns
-    mjWARN_INERTIA at every step), although the step stays stable."""
-    dt = DT
+    Chosen by the accuracy it gives, not by stability (the 'discrete' integrator treats the springs
+    and the drag implicitly): on serpentine-bend over 1 s the dt/2 probe moves s0 by far less than
+    the step from N to 2N does, for the drag model at DT; the contact model's residual lateral slip
+    halves with dt (its contact frame is taken at the step's start) and needs DT_CONTACT. The
+    measurements and their commands are in docs/chains-free-path.md ("Time step")."""
+    dt = DT_CONTACT if friction == "contact" else DT
     while dt > chain.stable_dt():
         dt *= 0.5
     return dt
 
 
 class _Run:
-    """State and records of one simulation; trajectory() builds the record at any point."""
+    """State and records of one simulation; trajectory() builds the record at any point.
 
-    def __init__(self, problem, chain, pc: PlaneChain, dt, t_end, record_dt, snapshot_times, v_eps, rest_block,
-                 params):
+    run() steps with _step_fast (drag model: the body frames re-aimed in their own coordinates) or
+    _step_generic (the contact model, and the drag model through world link variables: the
+    reference the fast step is tested against); the bookkeeping around them is shared."""
+
+    def __init__(self, problem, chain, pc: PlaneChain, dt, t_end, record_dt, snapshot_times, rest_block,
+                 stall_speed, params):
         self.problem, self.chain, self.pc, self.dt = problem, chain, pc, dt
-        self.t_end, self.v_eps, self.params = t_end, v_eps, params
+        self.t_end, self.params, self.stall_speed = t_end, params, float(stall_speed)
         self.nsteps = int(round(t_end / dt))
         self.rec_every = max(1, int(round(record_dt / dt)))
         self.snap_steps = {}
@@ -459,20 +318,15 @@ class _Run:
         if rest_block is None:
             rest_block = max(1, int(round(REST_DT / dt)))
         self.rest = RestAngles(chain, problem.actuation, dt, rest_block)
-        # the discrete integrator evaluates the springs at the end of the step, implicitfast at its start
-        self.rest_offset = 0 if pc.integrator == "discrete" else -1
         self.times, self.s0s, self.s0ds, self.heads, self.slips = [], [], [], [], []
         self.en = {"t": [], "E": [], "W": [], "D": []}
         self.snapshots, self.balance = [], []
-        self.gap_max = 0.0
+        self.gap_max = self.energy_scale = self.mj_step_time = 0.0
         self.step = 0
-        self.stall_speed = 0.0
-        self.diss_lat_points = np.zeros(0)
-        self.energy_scale = 0.0
-        self.drag_heading = "mid"
-        self.mj_step_time = None
-        self.diss_lat_weight = 1.0     # the fast loop accumulates v_lat^2: weight c
-        self.t_slow = None       # first time s0' < v_eps: the chain is stuck, up to the friction's creep
+        self.stall_time = None
+        self.diss_lat_points = np.zeros(chain.N)     # sum over steps of v_lat^2, per link
+        if pc.drag and pc.gamma > 0:
+            self._fr = None                          # the friction rows, known after the first step
 
     # ---- helpers ----
     def energy(self, theta, vc, omega, rest):
@@ -481,7 +335,7 @@ class _Run:
         dth = np.diff(theta) - rest
         return ke + 0.5 * float(np.dot(pc.joint_c, dth * dth))
 
-    def record(self, t, theta, centre, vc, omega, rest, work, diss, slip=None):
+    def record(self, t, theta, centre, vc, omega, rest, slip=None):
         pc = self.pc
         c, s = np.cos(theta), np.sin(theta)
         self.times.append(t)
@@ -493,10 +347,13 @@ class _Run:
             v_lat = np.abs(vc[:, 1] * c - vc[:, 0] * s)
             slip = float(np.max(v_lat / np.maximum(v_ax, 1e-12)))
         self.slips.append(slip)
+        e = self.energy(theta, vc, omega, rest) - self.E0
+        if not pc.drag:       # contact: the dissipation follows from the energy balance
+            self.diss = self.work - e
         self.en["t"].append(t)
-        self.en["E"].append(self.energy(theta, vc, omega, rest) - self.E0)
-        self.en["W"].append(work)
-        self.en["D"].append(diss)
+        self.en["E"].append(e)
+        self.en["W"].append(self.work)
+        self.en["D"].append(self.diss)
 
     def snapshot(self, t, theta, centre, f_link, F_ext, acc):
         """F_ext (N, 2): force of the environment on each link during the step; acc (N, 2): the
@@ -519,19 +376,20 @@ class _Run:
         diag = {
             "energy": {"t": en["t"].tolist(), "E_minus_E0": en["E"].tolist(), "actuation_work": en["W"].tolist(),
                        "dissipation": en["D"].tolist(), "residual": resid.tolist()},
-            # relative to max(int |dW| + D + E_kin(0), (1/2) sum c_j rest_j^2)
-            "energy_residual_rel": float(np.max(np.abs(resid)) / self.energy_scale) if self.energy_scale > 0 else 0.0,
+            # relative to max(int |dW| + D + E_kin(0), (1/2) sum c_j rest_j^2); the fixed-frame models
+            # (contact, native) take their dissipation from the balance: nothing to check there
+            "energy_residual_rel": (float(np.max(np.abs(resid)) / self.energy_scale) if self.energy_scale > 0
+                                    else (0.0 if self.pc.drag else float("nan"))),
             "momentum_residual_N": [float(b) for b in self.balance],
             "max_joint_gap_m": self.gap_max,
-            "lateral_dissipation_J": (self.diss_lat_points * self.dt * self.diss_lat_weight).tolist(),
-            "drag_points": {"link": self.pc.drag_link.tolist(), "offset_m": self.pc.drag_x.tolist(),
-                            "c_N_s_per_m": self.pc.drag_c.tolist()},
-            "t_s0dot_below_v_eps": self.t_slow,
+            "lateral_dissipation_J": (self.diss_lat_points * self.dt * self.pc.drag_c).tolist(),
+            "stall_time": self.stall_time,
             "steps": self.step, "wall_time_s": wall,
             "steps_per_s": self.step / wall if wall > 0 else float("nan"),
-            # time inside mujoco.mj_step (default model only): the bare engine rate of this run
+            # time inside mujoco.mj_step: the bare engine rate of this run
             "mj_step_s": self.mj_step_time,
             "mujoco": mujoco.__version__,
+            "solver": solver_settings(self.pc.friction),
             "mujoco_warnings": {mujoco.mjtWarning(i).name: int(w.number)
                                 for i, w in enumerate(self.pc.data.warning) if w.number},
         }
@@ -541,301 +399,199 @@ class _Run:
                           head=np.asarray(self.heads).reshape(-1, 2), slip=np.asarray(self.slips),
                           status=status, message=message)
 
-    def fail(self, msg, t, wall):
-        partial = self.trajectory("failed", msg, wall)
+    def fail(self, msg, t):
+        partial = self.trajectory("failed", msg, _time.perf_counter() - self.wall0)
         raise SimulationError(msg, t=t, step=self.step, partial=partial)
 
     # ---- the loop ----
-    def run(self, progress: bool):
-        problem, chain, pc, dt = self.problem, self.chain, self.pc, self.dt
-        model, data = pc.model, pc.data
-        N, l, v_eps = chain.N, pc.l, self.v_eps
-        dl, dx, dc = pc.drag_link, pc.drag_x, pc.drag_c
-        centred, drag, links = pc.centred, pc.drag, pc.links
-        gl = pc.gamma * l
-        gl_eps = gl / v_eps
-        cj = pc.joint_c
-        speed_cap = SPEED_LIMIT * max(problem.s0dot_init, 1.0)
-        gap_cap = GAP_LIMIT * chain.ds_min
-        mid = self.drag_heading == "mid"
-        if not links:
-            site_quat = model.site_quat
-            drag_site, ax_site, ax_act = pc.drag_site, pc.ax_site, pc.ax_act
-
-        th, cx, cy, vx, vy, om = pc.state()
-        rest = self.rest(0)
-        self.s0 = float(problem.s0_init)
-        self.s0dot = float(vx[0] * math.cos(th[0]) + vy[0] * math.sin(th[0]))
-        vc = np.stack([vx, vy], axis=1)
-        self.E0 = self.energy(th, vc, om, rest)
-        self.Ek0 = 0.5 * float(np.dot(pc.m, vx * vx + vy * vy) + np.dot(pc.I, om * om))
-        work = diss = work_abs = 0.0
-        self.record(0.0, th, np.stack([cx, cy], axis=1), vc, om, rest, work, diss)
+    def run(self, progress: bool = False, loop: str = "fast"):
+        """Integrate to t_end or the stall; loop 'fast' (drag model) or 'generic' (any model)."""
+        require(loop in ("fast", "generic"), "loop", loop, "'fast' or 'generic'")
+        self._start()
+        step = self._step_fast if (self.pc.drag and loop == "fast") else self._step_generic
         bar = None
         if progress and sys.stderr.isatty():
             from tqdm import tqdm
-            bar = tqdm(total=self.nsteps, unit="step", desc=f"MuJoCo chain N={N}", leave=False)
+            bar = tqdm(total=self.nsteps, unit="step", desc=f"MuJoCo chain N={self.chain.N}", leave=False)
         status, message = "completed", ""
-        wall0 = _time.perf_counter()
-        rem = c_ax = F_ax = v_lat = None
-        diss_lat_pts = self.diss_lat_points = np.zeros(len(dc))   # time integral / dt, per drag point
-        if links and drag:
-            status, message = self._loop_links_drag(rest, work, diss, work_abs, wall0, bar)
-            if bar is not None:
-                bar.close()
-            return self.trajectory(status, message, _time.perf_counter() - wall0)
-        for n in range(1, self.nsteps + 1):
+        dt, nsteps, rec_every, snap_steps, stall_speed = self.dt, self.nsteps, self.rec_every, self.snap_steps, \
+            self.stall_speed
+        self.wall0 = _time.perf_counter()
+        for n in range(1, nsteps + 1):
             self.step = n
-            t_new = n * dt
-            rest_new = self.rest(n + self.rest_offset)
-            # elastic energy the drive adds by moving the rest angles at fixed shape
-            # U(theta_n, r_n+1) - U(theta_n, r_n) = sum c (r_n - r_n+1)(dtheta - (r_n + r_n+1)/2)
-            dw = float(np.dot(cj * (rest - rest_new), (th[1:] - th[:-1]) - 0.5 * (rest + rest_new)))
-            work += dw
-            work_abs += abs(dw)
-            rest = rest_new
-            # the drag acts along the link frame at mid-step, theta + omega dt/2: a frame frozen at
-            # the step's start lags the rotation by omega dt (docs/chains-free-path.md)
-            th_d = th + (0.5 * dt) * om if (drag and mid) else th
-            c_, s_ = np.cos(th_d), np.sin(th_d)
-            if links:            # (with friction='contact': links + drag runs _loop_links_drag)
-                pc.rest_angles_set(rest)
-            else:
-                model.qpos_spring[pc.qth[1:]] = rest
-                if drag and mid:
-                    half = (0.25 * dt) * om
-                    ch_, sh_ = np.cos(half), np.sin(half)
-                    site_quat[drag_site, 0] = ch_[dl]
-                    site_quat[drag_site, 3] = sh_[dl]
-                    site_quat[ax_site, 0] = ch_
-                    site_quat[ax_site, 3] = sh_
-            if drag:
-                # regularised Coulomb friction -gamma l tanh(v/v_eps), linearised about the current
-                # speed: the slope acts implicitly (damping), the rest is applied explicitly
-                v_ax = vx * c_ + vy * s_
-                thh = np.tanh(v_ax / v_eps)
-                c_ax = gl_eps * (1.0 - thh * thh)
-                rem = c_ax * v_ax - gl * thh
-                model.actuator_biasprm[ax_act, 2] = -c_ax
-                data.xfrc_applied[pc.body, 0] = rem * c_
-                data.xfrc_applied[pc.body, 1] = rem * s_
-            vx_old, vy_old = vx, vy
-            mujoco.mj_step(model, data)
-            # velocities in the drag frames the step used
-            if links:
-                th, cx, cy, vx, vy, om = pc.state()
-                vx_of, vy_of = vx, vy
-            else:
-                vc_of, om_of = pc.velocity_at(th, data.qvel)      # the tree's Jacobian at the step start
-                vx_of, vy_of = vc_of[:, 0], vc_of[:, 1]
-                if drag:
-                    v_ax_n = vx_of * c_ + vy_of * s_
-                    v_lat = vy_of[dl] * c_[dl] - vx_of[dl] * s_[dl] + om_of[dl] * dx
-                th, cx, cy, vx, vy, om = pc.state()
-            if drag:
-                F_ax = rem - c_ax * v_ax_n
-                p_lat = dc * v_lat * v_lat
-                diss_lat_pts += p_lat
-                diss += dt * (float(np.sum(p_lat)) - float(np.dot(F_ax, v_ax_n)))
-            s0dot = vx[0] * math.cos(th[0]) + vy[0] * math.sin(th[0])
+            s0dot = step(n)
             self.s0 += 0.5 * dt * (self.s0dot + s0dot)
             self.s0dot = s0dot
-            stalled = s0dot <= self.stall_speed
-            if self.t_slow is None and s0dot < v_eps:
-                self.t_slow = t_new
-            rec = n % self.rec_every == 0 or n == self.nsteps or stalled
+            stalled = s0dot <= stall_speed
+            rec = n % rec_every == 0 or n == nsteps or stalled
             # a NaN reaches every link through the joints within a step: s0' shows it; the speeds
             # and gaps are checked at the records
-            if rec or n in self.snap_steps or not math.isfinite(s0dot):
-                centre = np.stack([cx, cy], axis=1)
-                self._check_state(th, centre, vx, vy, t_new, wall0)
-            if n in self.snap_steps:
-                b_d = np.stack([-s_, c_], axis=1)
-                if drag:
-                    F_ext = np.zeros((N, 2))
-                    f_l = np.zeros(N)
-                    np.add.at(F_ext, dl, -(dc * v_lat)[:, None] * b_d[dl])
-                    np.add.at(f_l, dl, dc * v_lat)
-                    F_ext += F_ax[:, None] * np.stack([c_, s_], axis=1)
-                else:
-                    F_ext, f_l = self.contact_forces(b_d)
-                acc = np.stack([vx_of - vx_old, vy_of - vy_old], axis=1) / dt
-                for ts in self.snap_steps[n]:
-                    self.snapshot(ts, th, centre, f_l / l, F_ext, acc)
-            if rec:
-                vc = np.stack([vx, vy], axis=1)
-                if not drag:       # contact: the dissipation follows from the energy balance
-                    diss = work - (self.energy(th, vc, om, rest) - self.E0)
-                slip = None
-                if drag:
-                    # the lateral speed the drag acted on (drag frame), over the axial speed
-                    slip = float(np.max(np.abs(v_lat) / np.maximum(np.abs(v_ax_n[dl]), 1e-12)))
-                self.record(t_new, th, centre, vc, om, rest, work, diss, slip)
-                if drag:
-                    self._energy_check(work, diss, work_abs, rest, t_new, wall0)
+            if rec or n in snap_steps or not math.isfinite(s0dot):
+                self._observe(n, rec)
             if bar is not None and n % 500 == 0:
                 bar.update(500)
             if stalled:
+                self.stall_time = n * dt
                 status = "stalled"
-                message = (f"s0' = {s0dot:.3g} m/s <= {self.stall_speed:g} m/s at t = {t_new:.6g} s (step {n}): "
+                message = (f"s0' = {s0dot:.3g} m/s <= {stall_speed:g} m/s at t = {n * dt:.6g} s (step {n}): "
                            f"the head-first motion (headfirst) failed")
                 break
         if bar is not None:
             bar.close()
-        return self.trajectory(status, message, _time.perf_counter() - wall0)
+        return self.trajectory(status, message, _time.perf_counter() - self.wall0)
 
-    def _energy_check(self, work, diss, work_abs, rest, t_new, wall0):
-        resid = self.en["E"][-1] - work + diss
+    def _start(self):
+        th, cx, cy, vx, vy, om = self.pc.state()
+        self.rest_now = self.rest(0)
+        self.s0 = float(self.problem.s0_init)
+        self.s0dot = float(vx[0] * math.cos(th[0]) + vy[0] * math.sin(th[0]))
+        vc = np.stack([vx, vy], axis=1)
+        self.E0 = self.energy(th, vc, om, self.rest_now)
+        self.Ek0 = 0.5 * float(np.dot(self.pc.m, vx * vx + vy * vy) + np.dot(self.pc.I, om * om))
+        self.work = self.diss = self.work_abs = 0.0
+        self.record(0.0, th, np.stack([cx, cy], axis=1), vc, om, self.rest_now)
+
+    def _drive(self, n, th):
+        """The rest angles of step n, and the elastic energy the drive adds by moving them at fixed
+        shape: U(theta_n, r_n+1) - U(theta_n, r_n) = sum c (r_n - r_n+1)(dtheta - (r_n + r_n+1)/2)."""
+        rest, rest_new = self.rest_now, self.rest(n)
+        dw = float(np.dot(self.pc.joint_c * (rest - rest_new), (th[1:] - th[:-1]) - 0.5 * (rest + rest_new)))
+        self.work += dw
+        self.work_abs += abs(dw)
+        self.rest_now = rest_new
+        return rest_new
+
+    def _friction_rows(self):
+        """The frictionloss rows of the efc arrays, one per link in link order (drag model)."""
+        d, N, k = self.pc.data, self.chain.N, self.pc.k
+        rows = slice(d.ne, d.ne + d.nf)
+        if d.nf != N or not np.array_equal(d.efc_id[rows], np.arange(N) * k):
+            self.fail(f"MuJoCo chain: expected {N} axial friction rows, found {d.nf}", self.step * self.dt)
+        return rows
+
+    def _dissipate(self, v_ax_old):
+        """Add the step's drag and friction dissipation (drag model): c v_lat^2 with the lateral slide
+        speed after the step (the implicit damping's force), -F (v_ax_old + v_ax)/2 with the
+        frictionloss force F the step applied (its work on the step's mean axial speed)."""
+        V, d = self.pc.V, self.pc.data
+        v_lat = V[:, 1]
+        v2 = v_lat * v_lat
+        self.diss_lat_points += v2
+        p = float(np.dot(self.pc.drag_c, v2))
+        if self.pc.gamma > 0:
+            if self._fr is None:
+                self._fr = self._friction_rows()
+            p -= 0.5 * float(np.dot(d.efc_force[self._fr], V[:, 0] + v_ax_old))
+        self.diss += self.dt * p
+
+    def _step_fast(self, n):
+        """One step of the drag model in the body frames' coordinates; returns s0'."""
+        pc, dt = self.pc, self.dt
+        Q, V = pc.Q, pc.V
+        h = Q[:, -1]
+        phi = pc.phi
+        rest = self._drive(n, phi + h)
+        # re-aim the body frames at the drag heading theta + omega dt/2 (a frame frozen at the step's
+        # start lags the rotation by omega dt: docs/chains-free-path.md); coordinates turn by -delta
+        delta = h + (0.5 * dt) * V[:, -1]
+        rot = np.exp(-1j * delta)
+        zq = (Q[:, 0] + 1j * Q[:, 1]) * rot
+        zv = (V[:, 0] + 1j * V[:, 1]) * rot
+        Q[:, 0], Q[:, 1] = zq.real, zq.imag
+        V[:, 0], V[:, 1] = zv.real, zv.imag
+        h -= delta
+        phi = pc.phi = phi + delta
+        zh = np.exp(0.5j * phi)
+        pc._quat[:, 0], pc._quat[:, 3] = zh.real, zh.imag
+        pc._lengthspring[:] = (rest - (phi[1:] - phi[:-1]))[:, None]
+        if n in self.snap_steps:
+            self._v_old = np.stack([np.cos(phi) * zv.real - np.sin(phi) * zv.imag,
+                                    np.sin(phi) * zv.real + np.cos(phi) * zv.imag], axis=1)
+        v_ax_old = zv.real
+        t_a = _time.perf_counter()
+        mujoco.mj_step(pc.model, pc.data)
+        self.mj_step_time += _time.perf_counter() - t_a
+        self._dissipate(v_ax_old)
+        h0 = float(h[0])
+        return math.cos(h0) * float(V[0, 0]) + math.sin(h0) * float(V[0, 1])
+
+    def _step_generic(self, n):
+        """One step through world link variables: the drag model re-aimed by PlaneChain.aim, the
+        contact model with its body frames fixed; returns s0'."""
+        pc, dt = self.pc, self.dt
+        th, cx, cy, vx, vy, om = pc.state()
+        rest = self._drive(n, th)
+        if pc.drag:
+            pc.aim(th, cx, cy, vx, vy, om, th + (0.5 * dt) * om)
+        pc.rest_angles_set(rest)
+        if n in self.snap_steps:
+            self._v_old, self._th_start = np.stack([vx, vy], axis=1), th
+        v_ax_old = pc.V[:, 0].copy()
+        t_a = _time.perf_counter()
+        mujoco.mj_step(pc.model, pc.data)
+        self.mj_step_time += _time.perf_counter() - t_a
+        if pc.drag:
+            self._dissipate(v_ax_old)
+        th, cx, cy, vx, vy, om = pc.state()
+        return float(vx[0] * math.cos(th[0]) + vy[0] * math.sin(th[0]))
+
+    def _observe(self, n, rec):
+        """Checks, snapshot and record after step n (world quantities are formed only here)."""
+        pc, dt, t_new = self.pc, self.dt, n * self.dt
+        th, cx, cy, vx, vy, om = pc.state()
+        centre = np.stack([cx, cy], axis=1)
+        self._check_state(th, centre, vx, vy, t_new)
+        V = pc.V
+        if n in self.snap_steps:
+            if pc.drag:     # along the frames of this step: -c v_lat b + F_friction t
+                c_, s_ = np.cos(pc.phi), np.sin(pc.phi)
+                f_l = pc.drag_c * V[:, 1]
+                F_fr = pc.friction_force()
+                F_ext = np.stack([f_l * s_ + F_fr * c_, -f_l * c_ + F_fr * s_], axis=1)
+            else:
+                b = np.stack([-np.sin(self._th_start), np.cos(self._th_start)], axis=1)
+                F_ext, f_l = self.contact_forces(b)
+                if pc.friction == "native":     # the lateral drag actuators: -c v_lat b, v_lat after the step
+                    f_d = pc.drag_c * (vy * b[:, 1] + vx * b[:, 0])
+                    F_ext -= f_d[:, None] * b
+                    f_l = f_l + f_d
+            acc = (np.stack([vx, vy], axis=1) - self._v_old) / dt
+            for ts in self.snap_steps[n]:
+                self.snapshot(ts, th, centre, f_l / pc.l, F_ext, acc)
+        if rec:
+            # drag: the lateral speed the drag acted on (its frame), over the axial speed
+            slip = float(np.max(np.abs(V[:, 1]) / np.maximum(np.abs(V[:, 0]), 1e-12))) if pc.drag else None
+            self.record(t_new, th, centre, np.stack([vx, vy], axis=1), om, self.rest_now, slip)
+            if pc.drag:
+                self._energy_check(t_new)
+
+    def _energy_check(self, t_new):
+        resid = self.en["E"][-1] - self.work + self.diss
         # the energy that flowed, or the drive's own scale (the elastic energy of the rest angles at
         # a straight shape) when the drive is quasi-static
-        u_rest = 0.5 * float(np.dot(self.pc.joint_c, rest * rest))
-        scale = max(work_abs + abs(diss) + self.Ek0, u_rest)
+        u_rest = 0.5 * float(np.dot(self.pc.joint_c, self.rest_now * self.rest_now))
+        scale = max(self.work_abs + abs(self.diss) + self.Ek0, u_rest)
         self.energy_scale = max(self.energy_scale, scale)
         if abs(resid) > ENERGY_LIMIT * scale:
             self.fail(f"MuJoCo chain violates its energy balance: |E - E0 - W + D| = {abs(resid):.3g} J "
                       f"> {ENERGY_LIMIT:g} x energy scale = {ENERGY_LIMIT * scale:.3g} J; "
-                      f"the time step dt = {self.dt:g} s is probably too large", t_new, _time.perf_counter() - wall0)
+                      f"the time step dt = {self.dt:g} s is probably too large", t_new)
 
-    def _check_state(self, th, centre, vx, vy, t_new, wall0):
+    def _check_state(self, th, centre, vx, vy, t_new):
         """Blow-up checks at the records: speeds, joint gaps."""
-        l, N = self.pc.l, self.chain.N
+        l = self.pc.l
         vmax = max(float(np.max(np.abs(vx))), float(np.max(np.abs(vy))))
         cap = SPEED_LIMIT * max(self.problem.s0dot_init, 1.0)
         if not (math.isfinite(vmax) and math.isfinite(self.s0)) or vmax > cap:
             self.fail(f"MuJoCo chain blew up: largest link speed {vmax:.3g} m/s (limit {cap:.3g} m/s); "
-                      f"the time step dt = {self.dt:g} s is probably too large", t_new, _time.perf_counter() - wall0)
-        if self.pc.links and N > 1:
-            tt = np.stack([np.cos(th), np.sin(th)], axis=1)
-            gaps = (centre[:-1] + 0.5 * l[:-1, None] * tt[:-1]) - (centre[1:] - 0.5 * l[1:, None] * tt[1:])
-            gap = float(np.sqrt(np.max(np.einsum("ij,ij->i", gaps, gaps))))
-            self.gap_max = max(self.gap_max, gap)
-            if gap > GAP_LIMIT * self.chain.ds_min:
-                self.fail(f"MuJoCo chain came apart: joint gap {gap:.3g} m > {GAP_LIMIT:g} ds "
-                          f"(dt = {self.dt:g} s too large for the joint constraints?)", t_new,
-                          _time.perf_counter() - wall0)
-
-    def _loop_links_drag(self, rest, work, diss, work_abs, wall0, bar):
-        """The step loop of the default model ('links', 'drag'), kept in the body-frame coordinates:
-        world quantities are formed only at records and snapshots."""
-        pc, dt, N = self.pc, self.dt, self.chain.N
-        model, data = pc.model, pc.data
-        Q, V, QF = pc.Q, pc.V, pc.QF
-        k = pc.k
-        dof_damp_x = model.dof_damping[0::k]          # the axial slides (a view)
-        quat = pc._quat
-        l = pc.l
-        dl, dx, dc = pc.drag_link, pc.drag_x, pc.drag_c
-        centred = pc.centred
-        gl = pc.gamma * l
-        gl_eps = gl / self.v_eps
-        inv_eps = 1.0 / self.v_eps
-        cj = pc.joint_c
-        half_dt = 0.5 * dt if self.drag_heading == "mid" else 0.0
-        lengthspring = pc._lengthspring
-        diss_lat_pts = self.diss_lat_points
-        self.diss_lat_weight = dc
-        phi = pc.phi
-        h = Q[:, -1]
-        om = V[:, -1]
-        th = phi + h
-        rec_every, nsteps, snap_steps, stall_speed = self.rec_every, self.nsteps, self.snap_steps, self.stall_speed
-        rest_of, rest_offset = self.rest, self.rest_offset
-        v_eps = self.v_eps
-        perf = _time.perf_counter
-        t_step = 0.0
-        for n in range(1, nsteps + 1):
-            self.mj_step_time = t_step
-            self.step = n
-            t_new = n * dt
-            rest_new = rest_of(n + rest_offset)
-            # elastic energy the drive adds by moving the rest angles at fixed shape
-            # U(theta_n, r_n+1) - U(theta_n, r_n) = sum c (r_n - r_n+1)(dtheta - (r_n + r_n+1)/2)
-            dw = float(np.dot(cj * (rest - rest_new), (th[1:] - th[:-1]) - 0.5 * (rest + rest_new)))
-            work += dw
-            work_abs += abs(dw)
-            rest = rest_new
-            # re-aim the body frames at the drag heading theta + omega dt/2 (a frame frozen at the
-            # step's start lags the rotation by omega dt: docs/chains-free-path.md); the state's
-            # coordinates turn by delta
-            delta = h + half_dt * om
-            rot = np.exp(-1j * delta)                 # coordinates turn by -delta
-            zq = (Q[:, 0] + 1j * Q[:, 1]) * rot
-            zv = (V[:, 0] + 1j * V[:, 1]) * rot
-            Q[:, 0] = zq.real
-            Q[:, 1] = zq.imag
-            v_ax = zv.real
-            V[:, 0] = v_ax
-            V[:, 1] = zv.imag
-            h -= delta
-            phi = phi + delta
-            zh = np.exp(0.5j * phi)
-            quat[:, 0] = zh.real
-            quat[:, 3] = zh.imag
-            lengthspring[:] = (rest - (phi[1:] - phi[:-1]))[:, None]
-            # regularised Coulomb friction -gamma l tanh(v/v_eps), linearised about the current
-            # speed: the slope acts implicitly (damping), the rest is applied explicitly
-            thh = np.tanh(v_ax * inv_eps)
-            c_ax = gl_eps * (1.0 - thh * thh)
-            rem = c_ax * v_ax - gl * thh
-            dof_damp_x[:] = c_ax
-            QF[:, 0] = rem
-            v_old = V[:, :2].copy() if n in snap_steps else None
-            t_a = perf()
-            mujoco.mj_step(model, data)
-            t_step += perf() - t_a
-            # the drag saw the lateral slide speeds: force -c v_lat b along the frames of this step
-            v_ax_n = V[:, 0].copy()
-            v_lat = V[:, 1].copy() if centred else V[dl, 1] + V[dl, -1] * dx
-            F_ax = rem - c_ax * v_ax_n
-            v2 = v_lat * v_lat
-            diss_lat_pts += v2
-            diss += dt * (float(np.dot(dc, v2)) - float(np.dot(F_ax, v_ax_n)))
-            th = phi + h
-            h0 = float(h[0])
-            s0dot = math.cos(h0) * float(V[0, 0]) + math.sin(h0) * float(V[0, 1])
-            self.s0 += 0.5 * dt * (self.s0dot + s0dot)
-            self.s0dot = s0dot
-            stalled = s0dot <= stall_speed
-            if self.t_slow is None and s0dot < v_eps:
-                self.t_slow = t_new
-            rec = n % rec_every == 0 or n == nsteps or stalled
-            snap = n in snap_steps
-            if rec or snap or not math.isfinite(s0dot):
-                pc.phi = phi
-                pc._cphi, pc._sphi = np.cos(phi), np.sin(phi)
-                th_w, cx, cy, vx, vy, om_w = pc.state()
-                centre = np.stack([cx, cy], axis=1)
-                self._check_state(th_w, centre, vx, vy, t_new, wall0)
-                if snap:
-                    c_, s_ = pc._cphi, pc._sphi            # the drag frames of this step
-                    b_d = np.stack([-s_, c_], axis=1)
-                    F_ext = np.zeros((N, 2))
-                    f_l = np.zeros(N)
-                    np.add.at(F_ext, dl, -(dc * v_lat)[:, None] * b_d[dl])
-                    np.add.at(f_l, dl, dc * v_lat)
-                    F_ext += F_ax[:, None] * np.stack([c_, s_], axis=1)
-                    # centre acceleration over the step, in the (fixed) frames of the step
-                    dv = V[:, :2] - v_old
-                    acc = np.stack([c_ * dv[:, 0] - s_ * dv[:, 1], s_ * dv[:, 0] + c_ * dv[:, 1]], axis=1) / dt
-                    for ts in snap_steps[n]:
-                        self.snapshot(ts, th_w, centre, f_l / l, F_ext, acc)
-                if rec:
-                    vc = np.stack([vx, vy], axis=1)
-                    slip = float(np.max(np.abs(v_lat) / np.maximum(np.abs(v_ax_n[dl]), 1e-12)))
-                    self.record(t_new, th_w, centre, vc, om_w, rest, work, diss, slip)
-                    self._energy_check(work, diss, work_abs, rest, t_new, wall0)
-            if bar is not None and n % 500 == 0:
-                bar.update(500)
-            if stalled:
-                self.mj_step_time = t_step
-                pc.phi = phi
-                pc._cphi, pc._sphi = np.cos(phi), np.sin(phi)
-                return "stalled", (f"s0' = {s0dot:.3g} m/s <= {stall_speed:g} m/s at t = {t_new:.6g} s "
-                                   f"(step {n}): the head-first motion (headfirst) failed")
-        self.mj_step_time = t_step
-        pc.phi = phi
-        pc._cphi, pc._sphi = np.cos(phi), np.sin(phi)
-        return "completed", ""
+                      f"the time step dt = {self.dt:g} s is probably too large", t_new)
+        tt = np.stack([np.cos(th), np.sin(th)], axis=1)
+        gaps = (centre[:-1] + 0.5 * l[:-1, None] * tt[:-1]) - (centre[1:] - 0.5 * l[1:, None] * tt[1:])
+        gap = float(np.sqrt(np.max(np.einsum("ij,ij->i", gaps, gaps))))
+        self.gap_max = max(self.gap_max, gap)
+        if gap > GAP_LIMIT * self.chain.ds_min:
+            self.fail(f"MuJoCo chain came apart: joint gap {gap:.3g} m > {GAP_LIMIT:g} ds "
+                      f"(dt = {self.dt:g} s too large for the joint constraints?)", t_new)
 
     def contact_forces(self, b_old):
         """Environment force on each link (N, 2) and lateral force density numerator f l (N,) from
@@ -843,7 +599,6 @@ class _Run:
         pc, N = self.pc, self.chain.N
         m, d = pc.model, pc.data
         F = np.zeros((N, 2))
-        f = np.zeros(N)
         body_to_link = {int(b): i for i, b in enumerate(pc.body)}
         buf = np.zeros(6)
         for k in range(d.ncon):
@@ -858,16 +613,14 @@ class _Run:
             else:
                 continue
             F[i] += sign * fw[:2]
-        f[:] = -np.einsum("ij,ij->i", F, b_old)
-        return F, f
+        return F, -np.einsum("ij,ij->i", F, b_old)
 
 
-def simulate(problem, N: int, layout: str = "end-corrected", friction: str = "drag", c_lat: float = C_LAT,
-             dt: float | None = None, t_end: float | None = None, snapshot_times=(), progress: bool = False,
-             tail_treatment: str | None = None, *, record_dt: float = RECORD_DT, v_eps: float = V_EPS,
-             structure: str = "links", integrator: str | None = None, tail_options: dict | None = None,
-             contact_options: dict | None = None, rest_block: int | None = None, stall_speed: float = 0.0,
-             drag_heading: str = "mid") -> Trajectory:
+
+def simulate(problem, N: int, layout: str = "uniform", friction: str = "drag", c_lat: float = C_LAT,
+             dt: float | None = None, t_end: float | None = None, snapshot_times=(), progress: bool = False, *,
+             record_dt: float = RECORD_DT, contact_options: dict | None = None, rest_block: int | None = None,
+             stall_speed: float = STALL_SPEED) -> Trajectory:
     """Simulate the chain of N links on the plane driven by problem.actuation (free path, Section 4).
 
     Parameters
@@ -875,57 +628,46 @@ def simulate(problem, N: int, layout: str = "end-corrected", friction: str = "dr
     problem : continuum.problems.FreePathProblem
         Rod, initial path (the chain starts on it at problem.s0_init with its nodes on the curve,
         moving along it at problem.s0dot_init), actuation alpha(s, t), t_end.
-    N, layout : number of links and chain layout (multibody.chain.build_chain).
+    N, layout : number of links and chain layout (multibody.chain.build_chain; default 'uniform',
+        MujocoEngine.default_layout).
     friction : 'drag' (default): lateral no-slip as a viscous drag c_lat [N s/m^2] per unit length
-        at each link centre, implicit in the step; longitudinal Coulomb friction gamma tanh(v/v_eps)
-        per unit length, linearised implicitly each step. 'contact': literal anisotropic Coulomb
-        contact of one tilted skate per link under gravity (contact_options: mu, mu_lat, timeconst,
-        solimp, skate_radius, skate_half_length, skate_tilt).
+        at each link centre, implicit in the step; longitudinal Coulomb friction gamma per unit
+        length as the axial slide's frictionloss, exact through noslip. 'contact': literal anisotropic
+        Coulomb contact of one tilted skate per link under gravity (contact_options: mu, mu_lat,
+        timeconst, solimp, skate_radius, skate_half_length, skate_tilt).
     c_lat : lateral drag per unit length [N s/m^2] (default C_LAT, chosen in docs/chains-free-path.md).
-    dt : time step [s] (default DT); t_end : final time [s] (default problem.t_end).
+    dt : time step [s] (default default_dt()); t_end : final time [s] (default problem.t_end).
     snapshot_times : times [s] of full snapshots: nodes, f_link [N/m] (the lateral force the step
         applied, per unit length, sign of the continuum f: the environment exerts -f b), tension [N]
         from each link's momentum balance, link angles. A snapshot at t = 0 holds the first step's.
-    tail_treatment : None; 'tail-pair' (the tail link's drag split onto its two ends);
-        'tail-stiff' (drag times tail_options['factor'] on links with centre s < tail_options['length']);
-        'tail-skid' (an extra drag point c_lat l on a rigid massless arm tail_options['length'] behind
-        the tail node, on the tail link's axis).
-    record_dt : spacing of the time series [s]; v_eps : friction velocity scale [m/s].
-    structure : 'links' (one body per link, connect constraints, 'discrete' integrator; default) or
-        'serial' (a kinematic tree, 'implicitfast'); integrator overrides the integrator.
+    record_dt : spacing of the time series [s].
     rest_block : steps between exact evaluations of alpha (RestAngles); default REST_DT / dt.
-    drag_heading : 'mid' (default): the drag acts along the link frame rotated to mid-step,
-        theta + omega dt/2; 'start': along the frame at the step's start (MuJoCo's own Jacobian),
-        which lags the rotation and lets the link-scale alternating mode grow.
-    stall_speed : the run stops as 'stalled' when s0' <= stall_speed [m/s] (default 0, (headfirst));
-        with the regularised friction a stuck chain creeps at s0' < v_eps, so the first time s0' < v_eps
-        is also recorded (diagnostics['t_s0dot_below_v_eps']).
+    stall_speed : the run stops as 'stalled' when s0' <= stall_speed [m/s] (default STALL_SPEED, 1e-6:
+        the head-first motion (headfirst) has failed; the friction's relaxation in 2 dt makes a stop
+        approach s0' = 0 within a few steps rather than cross it).
 
     Returns
     -------
     Trajectory: s0 = s0_init + arc length travelled by the tail node (along the tail link), s0_dot,
     head = head node position, slip = max over links of |lateral| / |axial| centre speed, status
-    'completed' or 'stalled' (s0' <= 0, head-first motion failed; the partial trajectory is kept).
+    'completed' or 'stalled' (s0' <= stall_speed, head-first motion failed; the partial trajectory
+    is kept). params and diagnostics['solver'] hold the solver settings and MuJoCo's version;
     diagnostics: energy balance (E - E0, actuation work W, dissipation D, residual), momentum
-    residual of each snapshot, largest joint gap, cost.
+    residual of each snapshot, largest joint gap, stall time, cost.
 
     Raises
     ------
     ParameterError on bad input; SimulationError (with t, step and the partial trajectory) on NaN,
-    a link speed beyond SPEED_LIMIT or a joint gap beyond GAP_LIMIT ds.
+    a link speed beyond SPEED_LIMIT, a joint gap beyond GAP_LIMIT ds or a broken energy balance.
     """
-    return prepare(problem, N, layout, friction, c_lat, dt, t_end, snapshot_times, tail_treatment,
-                   record_dt=record_dt, v_eps=v_eps, structure=structure, integrator=integrator,
-                   tail_options=tail_options, contact_options=contact_options, rest_block=rest_block,
-                   stall_speed=stall_speed, drag_heading=drag_heading).run(progress)
+    return prepare(problem, N, layout, friction, c_lat, dt, t_end, snapshot_times, record_dt=record_dt,
+                   contact_options=contact_options, rest_block=rest_block, stall_speed=stall_speed).run(progress)
 
 
-def prepare(problem, N: int, layout: str = "end-corrected", friction: str = "drag", c_lat: float = C_LAT,
-            dt: float | None = None, t_end: float | None = None, snapshot_times=(),
-            tail_treatment: str | None = None, *, record_dt: float = RECORD_DT, v_eps: float = V_EPS,
-            structure: str = "links", integrator: str | None = None, tail_options: dict | None = None,
-            contact_options: dict | None = None, rest_block: int | None = None, stall_speed: float = 0.0,
-            drag_heading: str = "mid") -> "_Run":
+def prepare(problem, N: int, layout: str = "uniform", friction: str = "drag", c_lat: float = C_LAT,
+            dt: float | None = None, t_end: float | None = None, snapshot_times=(), *,
+            record_dt: float = RECORD_DT, contact_options: dict | None = None, rest_block: int | None = None,
+            stall_speed: float = STALL_SPEED) -> "_Run":
     """Validate the arguments of simulate(), build the model and put the chain in its initial state.
 
     Returns the run: run.pc is the PlaneChain (run.pc.model, run.pc.data the compiled MuJoCo model in
@@ -934,51 +676,37 @@ def prepare(problem, N: int, layout: str = "end-corrected", friction: str = "dra
     """
     require(getattr(problem, "kind", None) == "free-path", "problem", type(problem).__name__,
             "a continuum.problems.FreePathProblem")
-    rod = problem.rod
-    require(friction in FRICTIONS, "friction", friction, "one of " + ", ".join(FRICTIONS))
-    require(structure in STRUCTURES, "structure", structure, "one of " + ", ".join(STRUCTURES))
-    require(integrator in (None, "discrete", "implicitfast", "implicit", "euler"), "integrator", integrator,
-            "None, 'discrete', 'implicitfast', 'implicit' or 'euler'")
-    require(tail_treatment in TAIL_TREATMENTS, "tail_treatment", tail_treatment,
-            "one of " + ", ".join(map(str, TAIL_TREATMENTS)))
+    require(friction in MODELS, "friction", friction, "one of " + ", ".join(FRICTIONS))
     require(isinstance(c_lat, (int, float)) and math.isfinite(c_lat) and c_lat > 0, "c_lat", c_lat,
             "a finite lateral drag per unit length > 0 N s/m^2")
-    require(isinstance(v_eps, (int, float)) and math.isfinite(v_eps) and v_eps > 0, "v_eps", v_eps, "> 0 m/s")
-    chain = build_chain(rod, N, layout)
-    dt = default_dt(chain) if dt is None else dt
+    chain = build_chain(problem.rod, N, layout)
+    dt = default_dt(chain, friction) if dt is None else dt
     require(isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0, "dt", dt, "a finite time step > 0 s")
     t_end = problem.t_end if t_end is None else t_end
     require(isinstance(t_end, (int, float)) and math.isfinite(t_end) and t_end >= dt, "t_end", t_end,
             f"a finite time >= dt = {dt:g} s")
     require(isinstance(record_dt, (int, float)) and math.isfinite(record_dt) and record_dt > 0, "record_dt",
             record_dt, "> 0 s")
-    if friction == "contact":
-        require(structure == "links", "structure", structure, "'links' when friction='contact'")
-        require(tail_treatment is None, "tail_treatment", tail_treatment, "None when friction='contact'")
-    drag_points, topt = _drag_points(chain, float(c_lat), tail_treatment, tail_options)
-    co = _contact_options(rod, chain, dt, contact_options) if friction == "contact" else None
-    pc = PlaneChain(chain, dt, friction, c_lat, structure, integrator, drag_points, v_eps, co)
-    params = {"friction": friction, "c_lat": float(c_lat), "v_eps": float(v_eps), "structure": structure,
-              "integrator": pc.integrator, "tail_treatment": tail_treatment,
-              "tail_options": topt if tail_treatment else None, "contact_options": co, "rest_block": rest_block,
-              "N": int(N), "layout": layout}
     require(isinstance(stall_speed, (int, float)) and math.isfinite(stall_speed) and stall_speed < problem.s0dot_init,
             "stall_speed", stall_speed, f"a finite speed below s0dot_init = {problem.s0dot_init:g} m/s")
-    run = _Run(problem, chain, pc, float(dt), float(t_end), float(record_dt), snapshot_times, float(v_eps),
-               rest_block, params)
-    run.stall_speed = float(stall_speed)
-    require(drag_heading in ("mid", "start"), "drag_heading", drag_heading, "'mid' or 'start'")
-    run.drag_heading = drag_heading
+    co = _contact_options(problem.rod, chain, dt, contact_options) if friction != "drag" else None
     # initial state: nodes on the path, centre velocities along the links, then projected onto the
     # rigid joints and the lateral no-slip (what an infinitely stiff drag would do in one step)
     # (chain.placement puts the nodes at xi = s0 + node_s: its chords are shorter than the links by
     # k^2 l^3/24, a gap the joint constraints would close violently in the first step)
     theta0, centre0, vc0, om0, _ = fit_on_path(problem.initial_path, chain.link_lengths, problem.s0_init,
                                                problem.s0dot_init)
-    pc.rest_angles_set(run.rest(0))
+    pc = PlaneChain(chain, dt, friction, c_lat, co, frames=(theta0, centre0))
+    params = {"friction": friction, "c_lat": float(c_lat), "contact_options": co, "rest_block": rest_block,
+              "N": int(N), "layout": layout, "solver": solver_settings(friction)}
+    run = _Run(problem, chain, pc, float(dt), float(t_end), float(record_dt), snapshot_times, rest_block,
+               stall_speed, params)
     pc.set_state(theta0, centre0, vc0, om0)
+    pc.rest_angles_set(run.rest(0))
     pc.data.qvel[:] = _project_velocities(pc, theta0)
     mujoco.mj_forward(pc.model, pc.data)
+    if not pc.drag:
+        pc.freeze()
     return run
 
 
@@ -1017,30 +745,26 @@ def fit_on_path(path, link_lengths, s0: float, speed: float):
     return theta, 0.5 * (P[:-1] + P[1:]), vc, omega, xi
 
 
+
 def _project_velocities(pc: PlaneChain, theta):
-    """qvel projected in the mass metric onto: rigid joints ('links'), zero lateral speed at every
-    drag point or skate, no vertical motion ('contact')."""
+    """qvel projected in the mass metric onto: rigid joints, zero lateral speed at every link centre
+    (drag) or skate (contact), no vertical motion ('contact')."""
     m, d = pc.model, pc.data
     nv = m.nv
     qv = d.qvel.copy()
     M = np.zeros((nv, nv))
     mujoco.mj_fullM(m, d, M)
-    VX, VY, W = pc.velocity_matrix(theta)
+    VX, VY, W = pc.velocity_matrix()
     s, c = np.sin(theta), np.cos(theta)
-    if pc.friction == "drag":
-        rows = [-s[i] * VX[i] + c[i] * VY[i] + x * W[i] for i, x in zip(pc.drag_link, pc.drag_x)]
-    else:
-        rows = [-s[i] * VX[i] + c[i] * VY[i] for i in range(pc.N)]
-    if pc.structure == "links":
-        hl = 0.5 * pc.l
-        rows += list(VX[:-1] - (hl[:-1] * s[:-1])[:, None] * W[:-1] - VX[1:] - (hl[1:] * s[1:])[:, None] * W[1:])
-        rows += list(VY[:-1] + (hl[:-1] * c[:-1])[:, None] * W[:-1] - VY[1:] + (hl[1:] * c[1:])[:, None] * W[1:])
-    if pc.friction == "contact":
-        for i in range(pc.N):
-            r = np.zeros(nv)
-            r[pc.vz[i]] = 1.0
-            rows.append(r)
-    A = np.asarray(rows)
+    hl = 0.5 * pc.l
+    rows = [-s[:, None] * VX + c[:, None] * VY,
+            VX[:-1] - (hl[:-1] * s[:-1])[:, None] * W[:-1] - VX[1:] - (hl[1:] * s[1:])[:, None] * W[1:],
+            VY[:-1] + (hl[:-1] * c[:-1])[:, None] * W[:-1] - VY[1:] + (hl[1:] * c[1:])[:, None] * W[1:]]
+    if not pc.drag:
+        Z = np.zeros((pc.N, nv))
+        Z[np.arange(pc.N), pc.vz] = 1.0
+        rows.append(Z)
+    A = np.vstack(rows)
     MiAt = np.linalg.solve(M, A.T)
     lam = np.linalg.lstsq(A @ MiAt, A @ qv, rcond=None)[0]
     return qv - MiAt @ lam
@@ -1058,31 +782,24 @@ from .engine import Diagnostics as _Diagnostics, Engine as _Engine  # noqa: E402
 class MujocoOptions:
     """Settings of the MuJoCo plane chain (prepare()'s keywords; simulate()'s docstring).
 
-    friction : 'drag' (lateral no-slip as an implicit viscous drag, default) or 'contact' (literal
-    anisotropic Coulomb contact of one skate per link); c_lat : lateral drag per unit length
-    [N s/m^2]; v_eps : velocity scale of the regularised axial Coulomb friction [m/s]; record_dt :
-    spacing of the time series [s]; contact_options : mapping for friction='contact' (mu, mu_lat,
-    timeconst, solimp, skate_radius, skate_half_length, skate_tilt); stall_speed [m/s]."""
+    friction : 'drag' (lateral no-slip as an implicit viscous drag, axial Coulomb friction as
+    frictionloss with noslip; default) or 'contact' (literal anisotropic Coulomb contact of one
+    skate per link); c_lat : lateral drag per unit length [N s/m^2]; record_dt : spacing of the time
+    series [s]; contact_options : mapping for friction='contact' (mu, mu_lat, timeconst, solimp,
+    skate_radius, skate_half_length, skate_tilt); rest_block : steps between exact evaluations of
+    alpha; stall_speed [m/s]."""
 
     friction: str = "drag"
     c_lat: float = C_LAT
-    v_eps: float = V_EPS
     record_dt: float = RECORD_DT
     contact_options: object = None
     rest_block: int | None = None
-    stall_speed: float = 0.0
-    structure: str = "links"
-    integrator: str | None = None
-    tail_treatment: str | None = None
-    tail_options: object = None
-    drag_heading: str = "mid"
+    stall_speed: float = STALL_SPEED
 
     def __post_init__(self):
         require(self.friction in FRICTIONS, "friction", self.friction, "one of " + ", ".join(FRICTIONS))
         require(isinstance(self.c_lat, (int, float)) and math.isfinite(self.c_lat) and self.c_lat > 0, "c_lat",
                 self.c_lat, "a finite lateral drag per unit length > 0 N s/m^2")
-        require(isinstance(self.v_eps, (int, float)) and math.isfinite(self.v_eps) and self.v_eps > 0, "v_eps",
-                self.v_eps, "> 0 m/s")
 
 
 # the stated limit of the time step: the tail travels at most DT_TRAVEL x L per step at the launch
@@ -1093,11 +810,18 @@ DT_TRAVEL = 0.005
 
 
 class MujocoEngine(_Engine):
-    """MuJoCo chain on a plane with anisotropic friction: the free-path problems of Section 4."""
+    """MuJoCo chain on a plane with anisotropic friction: the free-path problems of Section 4.
+
+    default_layout 'uniform': the layout the free-path studies converge best with. On the serpentine
+    (c_lat = 1e5) the uniform chain at N = 64 stalls near the tail-free continuum and its s0 is
+    within a few per cent of it, where the end-corrected chain (whose 1.5 EJ/ds end joints are a
+    quadrature for the channel's ends, not for a free end with a slipping tail layer) stalls much
+    earlier and is ten times further off; serpentine-bend's s0 error is smaller too (measured in
+    docs/chains-free-path.md, "Layout")."""
 
     name = "mujoco"
     kinds = ("free-path",)
-    default_layout = "end-corrected"
+    default_layout = "uniform"
     Options = MujocoOptions
     dt_limit_reason = (f"the tail may travel at most {DT_TRAVEL:g} L per step at the launch speed: beyond "
                        "that the joint constraints let the chain come apart (measured: serpentine-bend at "
@@ -1111,7 +835,7 @@ class MujocoEngine(_Engine):
         return DT_TRAVEL * problem.rod.L / speed
 
     def default_dt(self, problem, settings, options) -> float:
-        return default_dt(build_chain(problem.rod, settings.N, settings.layout))
+        return default_dt(build_chain(problem.rod, settings.N, settings.layout), options.friction)
 
     def floor_probes(self, options) -> list:
         if options.friction == "drag":
@@ -1129,7 +853,7 @@ class MujocoEngine(_Engine):
         return _Diagnostics(energy_balance=float(d.get("energy_residual_rel", math.nan)),
                             max_joint_gap=float(d.get("max_joint_gap_m", math.nan)),
                             wall_seconds=float(d.get("wall_time_s", math.nan)), steps=int(d.get("steps", 0)),
-                            stall_time=d.get("t_s0dot_below_v_eps"), extra=d)
+                            stall_time=d.get("stall_time"), extra=d)
 
 
 class _ProgressRun:

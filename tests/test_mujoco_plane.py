@@ -5,8 +5,6 @@ moving along a circle (f = -rhoA V^2 / R), each link's momentum balance, the dra
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
@@ -15,7 +13,9 @@ from activerod.continuum.paths import Circle, Sinusoid, Straight
 from activerod.continuum.problems import FreePathProblem
 from activerod.continuum.rod import ParameterError, Rod
 from activerod.multibody.chain import build_chain
-from activerod.multibody.mujoco_plane import SimulationError, default_dt, fit_on_path, simulate
+from activerod.multibody.engine import get_engine
+from activerod.multibody.mujoco_plane import (DT, DT_CONTACT, SimulationError, default_dt, fit_on_path, prepare,
+                                                simulate, solver_settings)
 
 
 def _const(alpha0):
@@ -100,18 +100,80 @@ def test_deterministic():
     assert np.array_equal(a.snapshots[0].f_link, b.snapshots[0].f_link)
 
 
-def test_stall_status_keeps_partial_trajectory():
-    """Longitudinal Coulomb friction stops a passive chain launched along a straight line:
-    s0' falls at gamma/rhoA (the regularised friction is saturated above v_eps), then 'stalled'."""
+def test_coulomb_stop_is_exact_and_counted_in_the_energy_balance():
+    """Longitudinal Coulomb friction (the axial slides' frictionloss) stops a passive chain launched
+    along a straight line: s0' falls at exactly gamma/rhoA down to (gamma/rhoA) 2 dt (the friction
+    rows relax in 2 dt), then halves every step: 'stalled' a few steps after V rhoA/gamma. The
+    energy balance counts the friction's dissipation, the momentum balance its force."""
     rod = Rod(L=0.5, EJ=1e-3, rhoA=1.0, gamma=0.5)
     prob = FreePathProblem(rod, Straight(), Zero(), s0dot_init=0.05, t_end=1.0)
-    # below v_eps the regularised friction only creeps: call that stuck
-    tr = simulate(prob, 8, stall_speed=1e-3)
+    tr = simulate(prob, 8, snapshot_times=(0.05,), record_dt=1e-3)
     assert tr.status == "stalled" and "headfirst" in tr.message
-    t_stop = (0.05 - 1e-3) / (rod.gamma / rod.rhoA)           # 0.098 s
-    assert abs(tr.time[-1] - t_stop) < 2e-3
-    early = tr.time < 0.5 * t_stop
-    assert np.allclose(tr.s0_dot[early], 0.05 - rod.gamma / rod.rhoA * tr.time[early], atol=1e-4)
+    decel, dt = rod.gamma / rod.rhoA, tr.dt
+    t_stop = 0.05 / decel           # 0.1 s
+    assert t_stop < tr.time[-1] <= t_stop + 12 * dt
+    assert tr.diagnostics["stall_time"] == tr.time[-1]
+    exact = tr.s0_dot > decel * 2 * dt
+    # (to the solver tolerance: the friction rows and the joints are solved to 1e-10)
+    assert np.allclose(tr.s0_dot[exact], 0.05 - decel * tr.time[exact], atol=1e-8, rtol=0)
+    assert tr.s0[-1] - (0.05 * t_stop - 0.5 * decel * t_stop ** 2) < 2 * decel * (2 * dt) ** 2
+    # all the kinetic energy went into friction: the residual is round-off against it
+    assert tr.diagnostics["energy_residual_rel"] < 1e-12
+    assert tr.diagnostics["momentum_residual_N"][0] < 1e-9 * rod.gamma * rod.L
+
+
+def _serpentine(t_end, base="act"):
+    from activerod.continuum.steering import serpentine
+    rod = Rod.snake()
+    return FreePathProblem(rod, Sinusoid.with_waves(18.5, rod.L, 3), serpentine(rod, 18.5, 3, 0.1, base=base),
+                           s0dot_init=0.1, t_end=t_end)
+
+
+def test_serpentine_stall_is_clean():
+    """The alpha_act serpentine at N = 16 (uniform) stalls at the time docs/chains-free-path.md
+    states (0.656 s), and once stuck it stays put: no creep (the tanh-regularised friction it
+    replaces crept at ~1e-4 m/s, 4e-5 m in 0.4 s, and stalled 0.8 s later by s0' <= 0; without
+    noslip the stuck chain slides back 1.2e-5 m in 0.4 s)."""
+    stopped = simulate(_serpentine(1.2), 16)
+    assert stopped.status == "stalled" and abs(stopped.time[-1] - 0.656) <= 2e-3
+    tr = simulate(_serpentine(1.1), 16, stall_speed=-1.0)     # run on past the stall
+    after = tr.time >= 0.7
+    assert np.ptp(tr.s0[after]) < 1e-7
+    assert np.max(np.abs(tr.s0_dot[after])) < 1e-6
+
+
+def test_fast_loop_agrees_with_generic_loop():
+    """The fast loop (body-frame coordinates) and the generic one (world link variables, PlaneChain.aim)
+    step the same model: on a circle with axial friction they agree to round-off; on serpentine-bend
+    too until a link's axial speed first passes through zero (a Coulomb stick decided by round-off)."""
+    prob = _circle_problem(t_end=0.1, gamma=0.05)
+    runs = [prepare(prob, 8, snapshot_times=(0.05,)).run(loop=loop) for loop in ("fast", "generic")]
+    a, b = runs
+    assert np.max(np.abs(a.s0 - b.s0)) < 1e-12 and np.max(np.abs(a.head - b.head)) < 1e-12
+    assert np.allclose(a.snapshots[0].f_link, b.snapshots[0].f_link, rtol=1e-9, atol=1e-9)
+    assert np.allclose(a.snapshots[0].tension, b.snapshots[0].tension, rtol=1e-9, atol=1e-9)
+    assert a.diagnostics["energy"]["dissipation"][-1] > 0
+    assert abs(a.diagnostics["energy"]["dissipation"][-1] - b.diagnostics["energy"]["dissipation"][-1]) < 1e-12
+    a, b = (prepare(_serpentine(0.04, "bend"), 8).run(loop=loop) for loop in ("fast", "generic"))
+    assert np.max(np.abs(a.s0 - b.s0)) < 1e-12 and np.max(np.abs(a.head - b.head)) < 1e-12
+
+
+def test_solver_settings_set_and_recorded():
+    """Every compiled model carries the stated solver options; every run records them with MuJoCo's version."""
+    import mujoco
+    for friction in ("drag", "contact"):
+        run = prepare(_circle_problem(t_end=0.01), 4, friction=friction)
+        opt, want = run.pc.model.opt, solver_settings(friction)
+        assert opt.solver == mujoco.mjtSolver.mjSOL_NEWTON and opt.integrator == mujoco.mjtIntegrator.mjINT_DISCRETE
+        assert opt.tolerance == want["tolerance"] == 1e-10 and opt.iterations == want["iterations"]
+        assert opt.noslip_iterations == want["noslip_iterations"] == (3 if friction == "drag" else 0)
+        if friction == "drag":       # the frictionloss rows relax in 2 dt
+            assert np.allclose(run.pc.model.dof_solref[0::3], [2 * run.dt, 1.0])
+        assert opt.impratio == want["impratio"]
+        assert opt.cone == (mujoco.mjtCone.mjCONE_PYRAMIDAL if friction == "drag" else mujoco.mjtCone.mjCONE_ELLIPTIC)
+        tr = run.run()
+        assert tr.params["solver"] == want and tr.diagnostics["solver"] == want
+        assert want["mujoco"] == mujoco.__version__
 
 
 def test_fit_on_path_places_nodes_on_curve_with_link_lengths():
@@ -124,16 +186,20 @@ def test_fit_on_path_places_nodes_on_curve_with_link_lengths():
     assert np.all(np.diff(xi) > l)                    # chords shorter than arcs
 
 
-def test_default_dt_below_spring_limit():
+def test_default_dt_and_layout():
     for N in (16, 64, 128):
         ch = build_chain(Rod.snake(), N)
-        assert default_dt(ch) <= ch.stable_dt() and default_dt(ch) > 0.5 * ch.stable_dt() or default_dt(ch) == 1e-3
+        for friction, top in (("drag", DT), ("contact", DT_CONTACT)):
+            dt = default_dt(ch, friction)
+            assert dt == top or ch.stable_dt() >= dt > 0.5 * ch.stable_dt()
+    assert DT_CONTACT < DT
+    assert get_engine("mujoco").default_layout == "uniform"
 
 
 @pytest.mark.parametrize("kw, name", [
-    (dict(friction="ice"), "friction"), (dict(c_lat=-1.0), "c_lat"), (dict(dt=0.0), "dt"),
-    (dict(tail_treatment="glue"), "tail_treatment"), (dict(N=1), "N"), (dict(structure="tree"), "structure"),
-    (dict(snapshot_times=(5.0,)), "snapshot_times"), (dict(v_eps=0.0), "v_eps"),
+    (dict(friction="ice"), "friction"), (dict(c_lat=-1.0), "c_lat"), (dict(dt=0.0), "dt"), (dict(N=1), "N"),
+    (dict(snapshot_times=(5.0,)), "snapshot_times"), (dict(stall_speed=1.0), "stall_speed"),
+    (dict(contact_options={"grip": 1.0}, friction="contact"), "contact_options"),
 ])
 def test_bad_input_names_parameter(kw, name):
     args = dict(N=8)

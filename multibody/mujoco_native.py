@@ -1,0 +1,219 @@
+"""The MuJoCo-native drag chain: the free-path chain with no per-step Python, run by mujoco.rollout.
+
+The model is multibody.mujoco_model's 'native' chain (lateral drag as site actuators along each
+link's left normal with affine bias -c_lat l, axial Coulomb friction from the skate pair [mu, 1e-5]
+under gravity, the drive on ctrl from a precomputed (steps x N-1) array); the re-aimed model of
+multibody.mujoco_plane is its reference. run_batch() rolls several runs of one size out together
+(threads). The engine registers as 'mujoco-native'. SI units.
+"""
+from __future__ import annotations
+
+import math
+import time as _time
+from dataclasses import dataclass
+
+import numpy as np
+import mujoco
+from mujoco import rollout as _rollout
+
+from ..continuum.rod import require
+from .engine import Diagnostics, Engine
+from .mujoco_plane import C_LAT, RECORD_DT, STALL_SPEED, MujocoEngine, default_dt, prepare as _prepare_plane
+
+CHUNK = 1000          # steps per rollout call: bounds the state buffer; a stall ends the run early
+_STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
+
+
+class NativeRun:
+    """A prepared native run: run.inner is mujoco_plane's _Run on the native model (its PlaneChain,
+    records and checks), controls() the drive for every step, run() the Trajectory."""
+
+    def __init__(self, inner):
+        self.inner = inner
+        pc = inner.pc
+        self.model, self.data = pc.model, pc.data
+        self.nq, self.nv = pc.model.nq, pc.model.nv
+
+    def controls(self) -> np.ndarray:
+        """(nsteps, nu) ctrl of every step: row n-1 holds step n's rest angles (the 'discrete'
+        integrator evaluates the bending at the step's end), in the frames' terms; 0 for the drag."""
+        r, pc = self.inner, self.inner.pc
+        rest = np.array([r.rest(n) for n in range(1, r.nsteps + 1)]).reshape(r.nsteps, -1)
+        ctrl = np.zeros((r.nsteps, pc.model.nu))
+        ctrl[:, : pc.N - 1] = rest - (pc.phi[1:] - pc.phi[:-1])
+        return ctrl
+
+    def initial_state(self) -> np.ndarray:
+        st = np.empty(mujoco.mj_stateSize(self.model, _STATE))
+        mujoco.mj_getState(self.model, self.data, st, _STATE)
+        return st
+
+    def run(self, progress: bool = False):
+        """Roll the run out in chunks of CHUNK steps (stopping after the chunk with a stall) and
+        return its Trajectory."""
+        r = self.inner
+        ctrl, state0 = self.controls(), self.initial_state()
+        t0 = _time.perf_counter()
+        chunks, n0 = [], 0
+        with _rollout.Rollout(nthread=0) as ro:
+            while n0 < r.nsteps:
+                n1 = min(r.nsteps, n0 + CHUNK)
+                st, _ = ro.rollout(self.model, self.data, state0[None], ctrl[None, n0:n1])
+                chunks.append(st[0])
+                state0 = st[0, -1]
+                n0 = n1
+                if _first_stall(self._s0dot(st[0]), r.stall_speed) is not None:
+                    break
+        return self.trajectory(np.concatenate(chunks), ctrl, _time.perf_counter() - t0)
+
+    def _s0dot(self, states) -> np.ndarray:
+        """s0' after each step: the tail link's axial speed (frame-relative: the frames are fixed)."""
+        k = self.inner.pc.k
+        q, v = states[:, 1:1 + self.nq], states[:, 1 + self.nq:1 + self.nq + self.nv]
+        h0 = q[:, k - 1]
+        return np.cos(h0) * v[:, 0] + np.sin(h0) * v[:, 1]
+
+    def trajectory(self, states, ctrl, wall):
+        """The Trajectory of the rolled-out states (states[n-1] after step n), through _Run's records."""
+        r, pc = self.inner, self.inner.pc
+        s0dot = self._s0dot(states)
+        stall = _first_stall(s0dot, r.stall_speed)
+        n_end = len(states) if stall is None else stall + 1
+        mujoco.mj_setState(self.model, self.data, self._state_at_start, _STATE)
+        r._start()
+        r.wall0 = _time.perf_counter() - wall
+        th = pc.phi[None, :] + states[:n_end, 1:1 + self.nq].reshape(n_end, pc.N, pc.k)[:, :, -1]
+        th_prev = np.vstack([pc.state()[0][None], th[:-1]])
+        for n in range(1, n_end + 1):
+            r.step = n
+            r._drive(n, th_prev[n - 1])
+            r.s0 += 0.5 * r.dt * (r.s0dot + s0dot[n - 1])
+            r.s0dot = float(s0dot[n - 1])
+            rec = n % r.rec_every == 0 or n == r.nsteps or n == n_end and stall is not None
+            if rec or n in r.snap_steps:
+                prev = states[n - 2] if n >= 2 else None
+                self._restore(n, prev, states[n - 1], ctrl[n - 1])
+                r._observe(n, rec)
+        r.mj_step_time = wall
+        status, message = "completed", ""
+        if stall is not None:
+            r.stall_time = n_end * r.dt
+            status = "stalled"
+            message = (f"s0' = {s0dot[stall]:.3g} m/s <= {r.stall_speed:g} m/s at t = {n_end * r.dt:.6g} s "
+                       f"(step {n_end}): the head-first motion (headfirst) failed")
+        tr = r.trajectory(status, message, wall)
+        tr.engine = NativeEngine.name
+        tr.params = dict(tr.params, engine=NativeEngine.name)
+        return tr
+
+    def _restore(self, n, prev, state, ctrl_n):
+        """Put step n's state (and, for a snapshot, the step's forces: step n re-taken from n-1)
+        into the data."""
+        r, m, d = self.inner, self.model, self.data
+        if n in r.snap_steps:
+            if prev is not None:
+                mujoco.mj_setState(m, d, prev, _STATE)
+            else:
+                mujoco.mj_setState(m, d, self._state_at_start, _STATE)
+            th, cx, cy, vx, vy, om = r.pc.state()
+            r._v_old, r._th_start = np.stack([vx, vy], axis=1), th
+            d.ctrl[:] = ctrl_n
+            mujoco.mj_step(m, d)
+        mujoco.mj_setState(m, d, state, _STATE)
+
+
+def _first_stall(s0dot, stall_speed):
+    hit = np.flatnonzero(~(s0dot > stall_speed))
+    return int(hit[0]) if len(hit) else None
+
+
+def prepare(problem, N: int, layout: str = "uniform", c_lat: float = C_LAT, dt: float | None = None,
+            t_end: float | None = None, snapshot_times=(), *, record_dt: float = RECORD_DT,
+            contact_options: dict | None = None, rest_block: int | None = None,
+            stall_speed: float = STALL_SPEED) -> NativeRun:
+    """The native run of `problem`'s chain (mujoco_plane.prepare's arguments, friction 'native')."""
+    inner = _prepare_plane(problem, N, layout, "native", c_lat, dt, t_end, snapshot_times, record_dt=record_dt,
+                           contact_options=contact_options, rest_block=rest_block, stall_speed=stall_speed)
+    run = NativeRun(inner)
+    run._state_at_start = run.initial_state()
+    return run
+
+
+def simulate(problem, N: int, layout: str = "uniform", c_lat: float = C_LAT, **kw):
+    """prepare(...).run(): the native chain's Trajectory."""
+    return prepare(problem, N, layout, c_lat, **kw).run()
+
+
+def run_batch(runs, nthread: int = 2) -> list:
+    """Roll several prepared NativeRuns of one chain size out together through mujoco.rollout on
+    `nthread` threads (their models may differ in parameters, e.g. c_lat); returns their
+    Trajectories. Each run goes to its own t_end (the longest sets the batch's steps)."""
+    require(len(runs) >= 1, "runs", len(runs), "at least one prepared NativeRun")
+    sig = {(r.model.nq, r.model.nv, r.model.nu) for r in runs}
+    require(len(sig) == 1, "runs", sig, "runs of one chain size (the same nq, nv, nu)")
+    nsteps = max(r.inner.nsteps for r in runs)
+    ctrl = np.zeros((len(runs), nsteps, runs[0].model.nu))
+    for i, r in enumerate(runs):
+        c = r.controls()
+        ctrl[i, : len(c)] = c
+        ctrl[i, len(c):] = c[-1]
+    state0 = np.array([r.initial_state() for r in runs])
+    datas = [mujoco.MjData(runs[0].model) for _ in range(max(1, nthread))]
+    t0 = _time.perf_counter()
+    with _rollout.Rollout(nthread=nthread) as ro:
+        st, _ = ro.rollout([r.model for r in runs], datas, state0, ctrl)
+    wall = (_time.perf_counter() - t0) / len(runs)
+    return [r.trajectory(st[i, : r.inner.nsteps], ctrl[i], wall) for i, r in enumerate(runs)]
+
+
+# ----------------------------------------------------------------------------------------------
+# the engine contract (multibody.engine)
+# ----------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class NativeOptions:
+    """Settings of the MuJoCo-native drag chain: c_lat lateral drag per unit length [N s/m^2];
+    record_dt spacing of the time series [s]; contact_options for the skates (mu, timeconst, solimp,
+    skate_radius, skate_half_length, skate_tilt; mu_lat is unused); rest_block steps between exact
+    evaluations of alpha; stall_speed [m/s]."""
+
+    c_lat: float = C_LAT
+    record_dt: float = RECORD_DT
+    contact_options: object = None
+    rest_block: int | None = None
+    stall_speed: float = STALL_SPEED
+
+    def __post_init__(self):
+        require(isinstance(self.c_lat, (int, float)) and math.isfinite(self.c_lat) and self.c_lat > 0, "c_lat",
+                self.c_lat, "a finite lateral drag per unit length > 0 N s/m^2")
+
+
+class NativeEngine(Engine):
+    """The drag chain inside MuJoCo (no per-step Python): free-path problems, like 'mujoco' whose
+    re-aimed model is its reference (they agree within the chain's discretisation error)."""
+
+    name = "mujoco-native"
+    kinds = ("free-path",)
+    default_layout = MujocoEngine.default_layout
+    Options = NativeOptions
+    dt_limit_reason = MujocoEngine.dt_limit_reason
+
+    def versions(self) -> dict:
+        return {"mujoco": mujoco.__version__}
+
+    def stable_dt(self, problem, settings, options) -> float:
+        return MujocoEngine().stable_dt(problem, settings, options)
+
+    def default_dt(self, problem, settings, options) -> float:
+        from .chain import build_chain
+        return default_dt(build_chain(problem.rod, settings.N, settings.layout), "drag")
+
+    def floor_probes(self, options) -> list:
+        return [("c_lat", {"c_lat": 10.0 * float(options.c_lat)})]
+
+    def prepare(self, problem, settings, options):
+        kw = {f: getattr(options, f) for f in options.__dataclass_fields__}
+        return prepare(problem, settings.N, settings.layout, dt=settings.dt, t_end=settings.t_end,
+                       snapshot_times=settings.snapshot_times, **kw)
+
+    def diagnostics(self, trajectory) -> Diagnostics:
+        return MujocoEngine().diagnostics(trajectory)
