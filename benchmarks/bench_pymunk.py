@@ -1,16 +1,18 @@
 """Cost and accuracy figures of the pymunk channel chain (multibody.pymunk_channel).
 
-Default: for N = 16, 32, 64, steps/s of simulate()'s full loop (its own clock, setup excluded) and of
-the bare space.step on the same space in the same run (the loop times every space.step; after the
-run the same space is stepped again on its own), and their ratio. Goal: loop <= 2 x bare at N = 64.
-Case: sinusoid-bend (alpha_bend, Rod.snake(), friction and actuation on), 0.5 s.
+Default: for N = 16, 32, 64, steps/s of a prepared run's full loop (step() to the horizon, setup
+excluded) and of the bare space.step on the same space right after the run, and their ratio.
+Goal: loop <= 1.5 x bare at N = 64.
+Case: sinusoid-bend (alpha_bend, Rod.snake(), friction and actuation on), 0.5 s or 2000 steps,
+whichever is longer; records every step (record_dt None), no snapshots.
 
     python benchmarks/bench_pymunk.py [--links 16 32 64] [--channel groove] [--horizon 0.5]
     python benchmarks/bench_pymunk.py --limits          # measured stability limits vs stable_dt()
     python benchmarks/bench_pymunk.py --convergence     # passive-spiral table, N = 8..128
     python benchmarks/bench_pymunk.py --cases [--links 64]  # s0(t) against the continuum, both channels
+    python benchmarks/bench_pymunk.py --solver-modes    # SolverMode BASELINE vs AUTO, N = 16, 32
 
-Timings are wall clock on a shared machine: take the best of --repeat runs.
+Rates are CPU time of this process (the machine is shared): the best loop/bare of --repeat runs.
 """
 from __future__ import annotations
 
@@ -49,33 +51,67 @@ def case_problem(name: str, t_end: float | None = None) -> ChannelProblem:
     return ChannelProblem(rod, Sinusoid.with_waves(18.5, rod.L, 3), act, 0.0, 0.1, t_end or period)
 
 
-def rates(N, channel, horizon, repeat, bare_steps=2000):
+def rates(N, channel, horizon, repeat, min_steps=2000, bare_steps=2000):
+    """(loop steps/s, space.step steps/s inside the loop, bare steps/s, dt, steps), best of `repeat`,
+    in CPU time of this process (time.process_time: the machine is shared, wall clock is not the
+    cost). The horizon is stretched to min_steps steps: a short run's per-run costs are not
+    per-step costs. The bare rate steps the same space again right after the run."""
+    chain = build_chain(Rod.snake(), N)
+    horizon = max(horizon, min_steps * pc.SAFETY * pc.stable_dt(chain))
     best = None
     for _ in range(repeat):
         run = pc.prepare(case_problem("sinusoid-bend", horizon), N, channel=channel)
-        tr = run.run()
-        d = tr.diagnostics
-        loop = d["steps"] / d["wall_seconds"]
+        c0 = time.process_time()
+        while run.step():
+            pass
+        loop_cpu = time.process_time() - c0
+        d = run.trajectory().diagnostics
+        loop = d["steps"] / loop_cpu
         inner = d["steps"] / d["step_seconds"]
-        t0 = time.perf_counter()
+        c0 = time.process_time()
         for _ in range(bare_steps):
             run.space.step(run.dt)
-        bare = bare_steps / (time.perf_counter() - t0)
+        bare = bare_steps / (time.process_time() - c0)
         r = (loop, inner, bare, run.dt, d["steps"])
-        if best is None or r[0] > best[0]:
+        if best is None or bare / loop < best[2] / best[0]:
             best = r
     return best
 
 
 def bench_rates(args):
     print(f"pymunk {pymunk.version} (Chipmunk {pymunk.chipmunk_version}); sinusoid-bend, {args.channel}, "
-          f"{pc.ITERATIONS} iterations, end-corrected, {args.horizon:g} s, best of {args.repeat}")
-    print(f"{'N':>4} {'dt [s]':>9} {'loop steps/s':>13} {'step in loop':>13} {'bare steps/s':>13} "
-          f"{'loop/bare':>10} {'CPU s per sim s':>16}")
+          f"{pc.ITERATIONS} iterations, end-corrected, >= {args.horizon:g} s and >= 2000 steps, "
+          f"CPU time, best ratio of {args.repeat}")
+    print(f"{'N':>4} {'dt [s]':>9} {'steps':>6} {'loop steps/s':>13} {'bare steps/s':>13} "
+          f"{'loop us/step':>13} {'bare us/step':>13} {'loop/bare':>10} {'CPU s per sim s':>16}")
     for N in args.links:
         loop, inner, bare, dt, steps = rates(N, args.channel, args.horizon, args.repeat)
-        print(f"{N:>4} {dt:9.3g} {loop:13.0f} {inner:13.0f} {bare:13.0f} {bare / loop:10.2f} "
-              f"{1.0 / (loop * dt):16.2f}")
+        print(f"{N:>4} {dt:9.3g} {steps:6d} {loop:13.0f} {bare:13.0f} {1e6 / loop:13.1f} {1e6 / bare:13.1f} "
+              f"{bare / loop:10.2f} {1.0 / (loop * dt):16.2f}", flush=True)
+
+
+def bench_solver_modes(args):
+    """SolverMode.BASELINE against AUTO, both channels: s0 at the end (1 s, or the passive spiral's
+    exit), the largest |s0 difference| over the run, and the CPU seconds of the two runs."""
+    Ns = args.links if args.links != [16, 32, 64] else [16, 32]
+    print(f"{'case':15s} {'channel':7s} {'N':>4} {'status':>9} {'s0 BASELINE [m]':>16} {'s0 AUTO [m]':>16} "
+          f"{'max|ds0| [m]':>13} {'CPU s B / A':>12}")
+    for name, h in (("sinusoid-bend", 1.0), ("spiral-alpha1", 1.0), ("spiral-passive", None)):
+        for channel in ("groove", "walls"):
+            for N in Ns:
+                out = {}
+                for mode in ("BASELINE", "AUTO"):
+                    c0 = time.process_time()
+                    try:
+                        tr = pc.simulate(case_problem(name, h), N, channel=channel, solver_mode=mode)
+                    except SimulationError as exc:
+                        tr = exc.partial
+                    out[mode] = (tr, time.process_time() - c0)
+                (b, cb), (a, ca) = out["BASELINE"], out["AUTO"]
+                n = min(len(a.s0), len(b.s0))
+                print(f"{name:15s} {channel:7s} {N:4d} {b.status + '/' + a.status:>9} {b.s0[-1]:16.10f} "
+                      f"{a.s0[-1]:16.10f} {np.max(np.abs(a.s0[:n] - b.s0[:n])):13.2e} {cb:5.2f} / {ca:5.2f}",
+                      flush=True)
 
 
 def bench_limits(args):
@@ -161,7 +197,7 @@ def bench_cases(args):
             for channel in ("groove", "walls"):
                 for layout in ("uniform", "end-corrected"):
                     try:
-                        tr = pc.simulate(pb, N, layout, channel=channel, record_every=0.01)
+                        tr = pc.simulate(pb, N, layout, channel=channel, record_dt=0.01)
                     except SimulationError as exc:
                         print(f"{name:15s} {channel:7s} {layout:13s} {N:4d} failed: {exc}", flush=True)
                         continue
@@ -186,6 +222,7 @@ def main(argv=None) -> int:
     ap.add_argument("--limits", action="store_true")
     ap.add_argument("--convergence", action="store_true")
     ap.add_argument("--cases", action="store_true")
+    ap.add_argument("--solver-modes", action="store_true")
     args = ap.parse_args(argv)
     if args.limits:
         bench_limits(args)
@@ -193,6 +230,8 @@ def main(argv=None) -> int:
         bench_convergence(args)
     elif args.cases:
         bench_cases(args)
+    elif args.solver_modes:
+        bench_solver_modes(args)
     else:
         bench_rates(args)
     return 0

@@ -20,7 +20,9 @@ The contract, in order (scipy's OdeSolver is the model):
  5. ``floor_probes(options)``: the runs that measure the error floor at the finest N besides dt/2,
     as (kind, option changes) pairs, e.g. ('c_lat', {'c_lat': 1e6});
  6. ``prepare(problem, settings, options)`` -> an object whose ``run()`` returns the Trajectory
-    (raising SimulationError, with the partial trajectory, on NaN or drift);
+    (raising SimulationError, with the partial trajectory, on NaN or drift); a step-by-step engine
+    makes it a multibody.driver.ChainDriver subclass (public step() over its _step_impl(), the
+    records, snapshots, energy ledger and checks done once for every engine);
  7. ``diagnostics(trajectory)`` -> :class:`Diagnostics`, the engine's own record under common names.
 SI units throughout.
 """

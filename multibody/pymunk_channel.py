@@ -34,6 +34,17 @@ Model (both channels)
   default dt for N >= 16, where tanh equals Sgn to 1e-17; there is no stick phase (a rod that stops creeps at speeds
   ~ v_f |F|/(gamma L)). The force is explicit: stable for dt < 2 rhoA v_f / gamma, and a
   friction_speed below twice that bound is refused.
+- Solver: Space.solver_mode SOLVER_MODE[channel] (AUTO for the walls: the same s0 bit for bit
+  as BASELINE on every case measured, docs/pymunk-channel.md), recorded in params.
+
+Run loop
+--------
+ChannelRun is a multibody.driver.ChainDriver: the driver keeps the records, snapshots, energy
+balance, drift checks and progress; the hooks here read the bodies (pymunk.batch's public
+get/set_space_bodies, column order asserted at import against pymunk.batch.get_body_layout),
+project the nodes and drive the next step. Planar vectors are complex numbers x + iy (views on the
+batch rows), and the rest angles are evaluated for 64 steps at a time when the actuation takes an
+array of times (checked bit for bit against one call per step), to keep per-step numpy calls few.
 
 Time step
 ---------
@@ -69,7 +80,6 @@ Outputs
 from __future__ import annotations
 
 import math
-import sys
 import time as _time
 
 import numpy as np
@@ -77,15 +87,16 @@ import pymunk
 import pymunk.batch as _batch
 import scipy.sparse as _sp
 import scipy.sparse.linalg as _spla
-from pymunk._chipmunk_cffi import lib as _cp
 
 from ..continuum.actuation import Zero
 from ..continuum.rod import ParameterError, require
 from .chain import build_chain
-from .record import Snapshot, SimulationError, Trajectory
+from .driver import ChainDriver, Drift
+from .record import SimulationError, Trajectory
 
 CHANNELS = ("groove", "walls")
 DRIVES = ("torque", "rest")
+SOLVER_MODES = ("BASELINE", "AUTO")   # pymunk.SolverMode names
 
 #: settings that change results (all recorded in Trajectory.params)
 ITERATIONS = 30
@@ -94,6 +105,9 @@ COLLISION_SLOP = 1e-6           # m, allowed overlap of the walls' contacts
 COLLISION_BIAS = 0.9 ** 60      # fraction of a contact overlap left after 1 s (pymunk's default)
 COLLISION_PERSISTENCE = 3       # steps a contact is kept (pymunk's default)
 NODE_MASS_FRACTION = 0.5
+#: Space.solver_mode of each channel: AUTO for the walls (the same s0, docs/ gives the measurement),
+#: BASELINE for the grooves (no contacts, nothing for AUTO to choose)
+SOLVER_MODE = {"groove": "BASELINE", "walls": "AUTO"}
 FRICTION_SPEED = 1e-3           # m/s, smallest v_f of the regularised friction tanh(u/v_f)
 SAFETY = 0.5                    # default dt = SAFETY * stable_dt()
 GS_STABILITY = 3.0              # the solver stays stable for beta < GS_STABILITY * iterations / N^2
@@ -122,6 +136,7 @@ class _PathTable:
 
     def __init__(self, path, lo: float, hi: float, h: float = TABLE_STEP):
         self.path, self.h = path, float(h)
+        self._U = None                 # powers [1, u, u^2, u^3] of the last evaluation (reused)
         self.dmin, self.dmax = path.xi_min, path.xi_max
         self._build(lo, hi)
 
@@ -166,13 +181,14 @@ class _PathTable:
         """(n, 6) columns x, y, cos Theta, sin Theta, Theta, k at xi (n,)."""
         s = (xi - self.x0) * self.inv_h
         i = s.astype(np.intp)          # in range: the loop keeps the chain's ends inside the table
-        u = s - i
-        U = np.empty((len(xi), 1, 4))
-        U[:, 0, 0] = 1.0
-        U[:, 0, 1] = u
+        U = self._U
+        if U is None or len(U) != len(xi):
+            U = self._U = np.ones((len(xi), 1, 4))
+        u = U[:, 0, 1]
+        np.subtract(s, i, out=u)
         np.multiply(u, u, out=U[:, 0, 2])
         np.multiply(U[:, 0, 2], u, out=U[:, 0, 3])
-        return np.matmul(U, self.coef[i])[:, 0]
+        return np.matmul(U, self.coef.take(i, axis=0))[:, 0]
 
 
 # ----------------------------------------------------------------------------------------------
@@ -212,145 +228,157 @@ def _rows(where, bodies):
     return idx
 
 
+def _columns(fields, names):
+    """The float columns of `names` (BodyFields, in the order the code reads them) in pymunk.batch's
+    layout for `fields`; the code's column order is asserted against it once, at import."""
+    lay = _batch.get_body_layout(fields)
+    cols = []
+    for f in names:
+        off, size = lay[f]
+        cols += range(off, off + size)
+    if cols != list(range(lay.float_stride)):
+        raise ImportError(f"pymunk {pymunk.version}: pymunk.batch packs {fields} as {lay.fields}, not in "
+                          f"the order {[f.name for f in names]} this module reads")
+    return lay.float_stride
+
+
+_W_GET = _columns(_GET, (_F.ANGLE, _F.POSITION, _F.VELOCITY, _F.ANGULAR_VELOCITY))
+_W_POSE = _columns(_SET_POSE, (_F.ANGLE, _F.POSITION, _F.FORCE, _F.TORQUE))
+_W_LOAD = _columns(_SET_LOAD, (_F.FORCE, _F.TORQUE))
+_ARB_LAYOUT = _batch.get_arbiter_layout(_ARB)
+if (_ARB_LAYOUT[_batch.ArbiterFields.BODY_A_ID], _ARB_LAYOUT[_batch.ArbiterFields.BODY_B_ID],
+        _ARB_LAYOUT[_batch.ArbiterFields.TOTAL_IMPULSE], _ARB_LAYOUT.float_stride) != ((0, 1), (1, 1), (0, 2), 2):
+    raise ImportError(f"pymunk {pymunk.version}: unexpected pymunk.batch arbiter layout {_ARB_LAYOUT.fields}")
+
+
 class _Model:
     """Bodies, constraints and the batch-array bookkeeping of one pymunk space."""
 
     def __init__(self, chain, problem, channel, settings, table):
         self.chain, self.channel = chain, channel
-        N = chain.N
-        l = chain.link_lengths
+        self.space = self._space(settings)
+        self.mL, self.IL, self.mN = chain.masses(settings["node_mass_fraction"])
+        self.placement = chain.placement(problem.path, problem.s0_init, problem.s0dot_init, fit="chord")
+        self._bodies()
+        eb = settings["error_bias"]
+        cons = self._pivots(eb) + self._springs(problem, settings)
+        self.carriers, self.grooves, self.beads = [], [], []
+        if channel == "groove":
+            cons += self._grooves(problem, eb)
+        else:
+            self._build_walls(problem, table, settings["wall_half_width"], settings["wall_segment"])
+        self.space.add(*cons)
+        self._batch_io()
+
+    @staticmethod
+    def _space(settings):
         space = pymunk.Space()
         space.iterations = settings["iterations"]
         space.collision_slop = settings["collision_slop"]
         space.collision_bias = COLLISION_BIAS
         space.collision_persistence = COLLISION_PERSISTENCE
-        space.solver_mode = pymunk.SolverMode.BASELINE
+        space.solver_mode = getattr(pymunk.SolverMode, settings.get("solver_mode", "BASELINE"))
         space.damping = 1.0
         space.gravity = (0.0, 0.0)
-        self.space = space
-        self.mL, self.IL, self.mN = chain.masses(settings["node_mass_fraction"])
-        pl = chain.placement(problem.path, problem.s0_init, problem.s0dot_init, fit="chord")
-        self.placement = pl
-        links = []
+        return space
+
+    def _bodies(self):
+        """N link bodies and N+1 node bodies (no rotation) on the placement of ChainGeometry."""
+        pl, N = self.placement, self.chain.N
+        self.links = []
         for i in range(N):
             b = pymunk.Body(float(self.mL[i]), float(self.IL[i]))
             b.position = tuple(pl["link_centre"][i])
             b.angle = float(pl["link_angle"][i])
             b.velocity = tuple(pl["link_velocity"][i])
             b.angular_velocity = float(pl["link_omega"][i])
-            links.append(b)
-        nodes = []
+            self.links.append(b)
+        self.nodes = []
         for j in range(N + 1):
             b = pymunk.Body(float(self.mN[j]), math.inf)
             b.position = tuple(pl["node_xy"][j])
             b.velocity = tuple(pl["node_velocity"][j])
-            nodes.append(b)
-        space.add(*links, *nodes)
-        eb = settings["error_bias"]
-        cons = []
-        self.pivots = cons
-        for i in range(N):
+            self.nodes.append(b)
+        self.space.add(*self.links, *self.nodes)
+
+    def _pivots(self, eb):
+        l = self.chain.link_lengths
+        self.pivots = []
+        for i in range(self.chain.N):
             for end, j in ((-0.5, i), (0.5, i + 1)):
-                pj = pymunk.PivotJoint(links[i], nodes[j], (end * l[i], 0.0), (0.0, 0.0))
+                pj = pymunk.PivotJoint(self.links[i], self.nodes[j], (end * l[i], 0.0), (0.0, 0.0))
                 pj.error_bias = eb
                 pj.collide_bodies = False
-                cons.append(pj)
+                self.pivots.append(pj)
+        return list(self.pivots)
+
+    def _springs(self, problem, settings):
+        chain, links = self.chain, self.links
         self.drive_rest = settings["drive"] == "rest"
-        rest0 = chain.rest_angles(problem.actuation, 0.0) if self.drive_rest else np.zeros(N - 1)
+        rest0 = chain.rest_angles(problem.actuation, 0.0) if self.drive_rest else np.zeros(chain.N - 1)
         c = chain.joint_stiffness
         self.springs = [pymunk.DampedRotarySpring(links[j + 1], links[j], float(rest0[j]), float(c[j]), 0.0)
-                        for j in range(N - 1)]
-        cons = cons + self.springs
-        self.spring_ptr = [sp._constraint for sp in self.springs]
-        self.links, self.nodes = links, nodes
-        self.carriers, self.grooves, self.beads = [], [], []
-        if channel == "groove":
-            half = 0.5 * np.concatenate([[l[0]], np.maximum(l[:-1], l[1:]), [l[-1]]])
-            th = problem.path.theta(pl["xi"])
-            for j in range(N + 1):
-                k = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
-                k.position = tuple(pl["node_xy"][j])
-                k.angle = float(th[j])
-                self.carriers.append(k)
-            space.add(*self.carriers)
-            for j in range(N + 1):
-                g = pymunk.GrooveJoint(self.carriers[j], nodes[j], (-half[j], 0.0), (half[j], 0.0), (0.0, 0.0))
-                g.error_bias = eb
-                self.grooves.append(g)
-            cons += self.grooves
-        else:
-            self._build_walls(problem, table, settings["wall_half_width"], settings["wall_segment"])
-        space.add(*cons)
+                        for j in range(chain.N - 1)]
+        return list(self.springs)
+
+    def _grooves(self, problem, eb):
+        """A kinematic carrier per node, aimed along the path's tangent, and its groove (+-l/2)."""
+        l, pl = self.chain.link_lengths, self.placement
+        half = 0.5 * np.concatenate([[l[0]], np.maximum(l[:-1], l[1:]), [l[-1]]])
+        th = problem.path.theta(pl["xi"])
+        for j in range(self.chain.N + 1):
+            k = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+            k.position = tuple(pl["node_xy"][j])
+            k.angle = float(th[j])
+            self.carriers.append(k)
+        self.space.add(*self.carriers)
+        for j in range(self.chain.N + 1):
+            g = pymunk.GrooveJoint(self.carriers[j], self.nodes[j], (-half[j], 0.0), (half[j], 0.0), (0.0, 0.0))
+            g.error_bias = eb
+            self.grooves.append(g)
+        return list(self.grooves)
+
+    def _batch_io(self):
+        """Row indices of the bodies in pymunk.batch's arrays (bodies come in the space's native
+        order), and the reused buffers: two for reads (alternating, so the previous state stays a
+        valid view) and one bound to set_arr for writes."""
         buf = _batch.Buffer()
-        _batch.get_space_bodies(space, _F.BODY_ID, buf)
+        _batch.get_space_bodies(self.space, _F.BODY_ID, buf)
         ids = np.frombuffer(buf.int_buf(), dtype=np.uintp)
         where = {int(v): i for i, v in enumerate(ids)}
         self.n_bodies = len(ids)
-        self.rl = _rows(where, links)
-        self.rn = _rows(where, nodes)
+        self.rl = _rows(where, self.links)
+        self.rn = _rows(where, self.nodes)
         self.rc = _rows(where, self.carriers)
-        self.node_of_id = {b.id: j for j, b in enumerate(nodes)}
-        width = 6 if channel == "groove" else 3
-        self.set_arr = np.zeros((self.n_bodies, width))
-        self.set_fields = _SET_POSE if channel == "groove" else _SET_LOAD
-        self.arb_buf = _batch.Buffer()
-        self._batch_io()
-
-    def _batch_io(self):
-        """pymunk.batch get/set with the per-call Python work done once: a reused pmBatchedData and a
-        numpy view on the batch buffer's memory (checked for reallocation at every read)."""
-        from pymunk._chipmunk_cffi import ffi
-        self._ffi = ffi
-        self.get_buf = _batch.Buffer()
-        _batch.get_space_bodies(self.space, _GET, self.get_buf)      # sizes the buffer once
+        self.node_of_id = {b.id: j for j, b in enumerate(self.nodes)}
+        groove = self.channel == "groove"
+        self.set_arr = np.zeros((self.n_bodies, _W_POSE if groove else _W_LOAD))
+        self.set_fields = _SET_POSE if groove else _SET_LOAD
         self.set_buf = _batch.Buffer()
         self.set_buf.set_float_buf(self.set_arr.reshape(-1))
-        try:
-            gd = ffi.new("pmBatchedData *")
-            gd.fields = _GET.value
-            gd.floatArray = self.get_buf._float_arr
-            gd.intArray = self.get_buf._int_arr
-            sd = ffi.new("pmBatchedData *")
-            sd.fields = self.set_fields.value
-            sd.floatArray = self.set_buf._float_arr
-            sd.intArray = self.set_buf._int_arr
-            self._gd, self._sd = gd, sd
-            self._get_fn = ffi.addressof(_cp, "pmSpaceBodyGetIteratorFuncBatched")
-            self._set_fn = ffi.addressof(_cp, "pmSpaceBodySetIteratorFuncBatched")
-            self._garr = self.get_buf._float_arr
-            self._sarr = self.set_buf._float_arr
-            self._sp = self.space._space
-            self._view_at = None
-            self.fast_io = True
-        except (AttributeError, TypeError, KeyError):     # another pymunk: the public calls
-            self.fast_io = False
+        self.arb_buf = _batch.Buffer()
+        self._get_bufs = (_batch.Buffer(), _batch.Buffer())
+        self._turn = 0
 
     def read(self):
-        """[angle, x, y, vx, vy, omega] of every body (a view, overwritten by the next read)."""
-        if not self.fast_io:
-            buf = self.get_buf
-            buf.clear()
-            _batch.get_space_bodies(self.space, _GET, buf)
-            return np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(self.n_bodies, 6)
-        arr = self._garr
-        arr.num = 0
-        _cp.cpSpaceEachBody(self._sp, self._get_fn, self._gd)
-        at = self._ffi.cast("uintptr_t", arr.arr)
-        if self._view_at is None or int(at) != self._view_at:
-            self._view_at = int(at)
-            self._view = np.frombuffer(self._ffi.buffer(arr.arr, 8 * 6 * self.n_bodies),
-                                       dtype=np.float64).reshape(self.n_bodies, 6)
-        return self._view
+        """[angle, x, y, vx, vy, omega] of every body: a view on a batch buffer, valid until the next
+        read but one (reads alternate between two buffers); .Z the same rows as complex pairs."""
+        self._turn ^= 1
+        buf = self._get_bufs[self._turn]
+        buf.clear()
+        _batch.get_space_bodies(self.space, _GET, buf)
+        fb = buf.float_buf()
+        # the same memory as complex numbers from the second float on: x + iy at 3 r, vx + i vy at 3 r + 1
+        self.Z = np.frombuffer(fb, dtype=np.complex128, count=3 * self.n_bodies - 1, offset=8)
+        return np.frombuffer(fb, dtype=np.float64).reshape(self.n_bodies, _W_GET)
 
     def write(self):
-        if not self.fast_io:
-            _batch.set_space_bodies(self.space, self.set_fields, self.set_buf)
-            return
-        arr = self._sarr
-        num = arr.num
-        arr.num = 0
-        _cp.cpSpaceEachBody(self._sp, self._set_fn, self._sd)
-        arr.num = num
+        """set_arr into every body (the set_fields columns)."""
+        _batch.set_space_bodies(self.space, self.set_fields, self.set_buf)
+
+    def set_rest_angles(self, rest):
+        for sp, r in zip(self.springs, rest.tolist()):
+            sp.rest_angle = r
 
     def _build_walls(self, problem, table, w, seg):
         space = self.space
@@ -451,6 +479,65 @@ class _ImpulseRecovery:
         return lam[4 * N:], P[:, 0], P[:, 1], res
 
 
+def _zrows(rows, k):
+    """Indices, in the complex view Z = rows.reshape(-1)[1:-1].view(complex) of a (n, 6) batch array,
+    of the pair (columns 2k+1, 2k+2) of the given rows: a strided slice when rows is a slice."""
+    if isinstance(rows, slice):
+        return slice(3 * rows.start + k, 3 * rows.stop + k, 3)
+    return 3 * np.asarray(rows) + k
+
+
+class _RestTable:
+    """Rest angles alpha(s_j, t_n + dt) l_j of step n (chain.rest_angles) and the torque pairs c_j rest_j
+    they make (link i gets c_{i-1} rest_{i-1} - c_i rest_i), for BLOCK steps at a time when the
+    actuation takes an array of times and gives, on the first block, the same numbers as one call
+    per step (bit for bit); otherwise one call per step."""
+
+    BLOCK = 64
+
+    def __init__(self, chain, actuation, dt, drive_rest):
+        self.act, self.dt, self.drive_rest = actuation, float(dt), drive_rest
+        self.s, self.lt, self.c = chain.joint_s.copy(), chain.joint_turn_length, chain.joint_stiffness
+        self.N = chain.N
+        self.n0 = self.n1 = 0
+        self.blocks = self._blocks_agree()
+
+    def _single(self, n):
+        return self.act.alpha(self.s, n * self.dt + self.dt) * self.lt
+
+    def _torque(self, rest):
+        tq = self.c * rest
+        pad = np.zeros(rest.shape[:-1] + (self.N + 1,))
+        pad[..., 1:-1] = tq
+        return pad[..., :-1] - pad[..., 1:]
+
+    def _fill(self, n0):
+        t = np.arange(n0, n0 + self.BLOCK) * self.dt + self.dt       # as n dt + dt, one step's t_n + dt
+        rest = np.asarray(self.act.alpha(self.s[None, :], t[:, None]), dtype=float) * self.lt
+        if rest.shape != (self.BLOCK, self.N - 1):
+            raise ValueError("the actuation does not broadcast over times")
+        self.rest_rows, self.torque_rows = rest, None if self.drive_rest else self._torque(rest)
+        self.n0, self.n1 = n0, n0 + self.BLOCK
+
+    def _blocks_agree(self) -> bool:
+        try:
+            self._fill(0)
+        except Exception:            # any failure of an array of times: one call per step
+            return False
+        single = np.array([self._single(n) for n in range(self.BLOCK)])
+        return bool(np.array_equal(single, self.rest_rows))
+
+    def row(self, n):
+        """(rest (N-1,), torque (N,) or None) for the step from t_n to t_n + dt."""
+        if not self.blocks:
+            rest = self._single(n)
+            return rest, None if self.drive_rest else self._torque(rest)
+        if not self.n0 <= n < self.n1:
+            self._fill(n)
+        i = n - self.n0
+        return self.rest_rows[i], None if self.torque_rows is None else self.torque_rows[i]
+
+
 def _wall_loads(model, dt):
     """Node loads G (N+1, 2) [N] (environment on node) from the last step's bead-wall contacts.
     Arbiter total_impulse is the impulse on body A (tests/test_pymunk_channel.py checks it)."""
@@ -490,37 +577,16 @@ def _link_loads(chain, G, theta):
     return (F[:, 0] * np.sin(theta) - F[:, 1] * np.cos(theta)) / chain.link_lengths
 
 
-class _SnapshotPlan:
-    """Steps at which each snapshot takes its positions (the nearest step) and averages forces."""
-
-    def __init__(self, times, dt, nsteps, window):
-        self.items = []
-        half = int(round(0.5 * window / dt))
-        self.force_steps = set()
-        for ts in sorted(float(t) for t in times):
-            require(math.isfinite(ts) and ts >= 0, "snapshot_times", ts, "finite times >= 0 s")
-            nc = int(round(ts / dt))
-            if nc > nsteps:
-                if ts > (nsteps + 0.5) * dt + 1e-12:
-                    continue
-                nc = nsteps          # the horizon itself, when dt does not divide it exactly
-            lo = max(1, nc - half)          # a force needs one step of momentum balance
-            hi = max(lo, min(nsteps, nc + half))
-            self.items.append({"t": ts, "n": nc, "lo": lo, "hi": hi, "f": [], "T": [], "snap": None})
-            self.force_steps.update(range(lo, hi + 1))
-        self.snap_steps = {it["n"]: it for it in self.items}
-
-
 # ----------------------------------------------------------------------------------------------
 # the simulation
 # ----------------------------------------------------------------------------------------------
 def simulate(problem, N: int, layout: str = "end-corrected", channel: str = "groove", dt=None,
-             t_end=None, snapshot_times=(), record_every=None, progress=False, force_window=None, *,
+             t_end=None, snapshot_times=(), record_dt=None, progress=False, force_window=None, *,
              drive: str = "torque", node_mass_fraction: float = NODE_MASS_FRACTION,
              iterations: int = ITERATIONS, error_bias: float = ERROR_BIAS,
              collision_slop: float = COLLISION_SLOP, friction_speed=None, safety: float = SAFETY,
              wall_half_width=None, wall_segment: float = WALL_SEGMENT, gap_bound=None,
-             offset_bound=None) -> Trajectory:
+             offset_bound=None, solver_mode=None) -> Trajectory:
     """Simulate the chain of N links in the channel of `problem` (continuum.problems.ChannelProblem).
 
     Parameters
@@ -533,7 +599,7 @@ def simulate(problem, N: int, layout: str = "end-corrected", channel: str = "gro
     t_end : end time [s], default problem.t_end. The run also stops when the tail's s0 reaches
         problem.s0_stop; the last record is then interpolated to s0 = s0_stop.
     snapshot_times : times [s] of snapshots (node positions, link angles, f_link, tension).
-    record_every : spacing of the s0(t) records [s]; default every step.
+    record_dt : spacing of the s0(t) records [s]; default every step.
     progress : tqdm bar on stderr (only when stderr is a terminal and the run lasts > 3 s).
     force_window : averaging window of the snapshot forces [s]; default one step ('groove'),
         10 ms ('walls').
@@ -542,30 +608,34 @@ def simulate(problem, N: int, layout: str = "end-corrected", channel: str = "gro
     safety, wall_half_width [m] (default min(l/4, 2 mm)), wall_segment [m] : model settings.
     gap_bound, offset_bound : largest joint gap and off-centre distance of a node [m] before the
         run stops with SimulationError (default 1e-2 l; for 'walls' the offset bound is w).
+    solver_mode : pymunk's Space.solver_mode, 'BASELINE' or 'AUTO' (default SOLVER_MODE[channel]).
 
     Returns
     -------
     multibody.record.Trajectory, engine 'pymunk'.
     """
     return prepare(problem, N, layout=layout, channel=channel, dt=dt, t_end=t_end, snapshot_times=snapshot_times,
-                   record_every=record_every, progress=progress, force_window=force_window,
+                   record_dt=record_dt, progress=progress, force_window=force_window,
                    drive=drive, node_mass_fraction=node_mass_fraction, iterations=iterations,
                    error_bias=error_bias, collision_slop=collision_slop,
                    friction_speed=friction_speed, safety=safety, wall_half_width=wall_half_width,
-                   wall_segment=wall_segment, gap_bound=gap_bound, offset_bound=offset_bound).run()
+                   wall_segment=wall_segment, gap_bound=gap_bound, offset_bound=offset_bound,
+                   solver_mode=solver_mode).run()
 
 
 def prepare(problem, N: int, layout: str = "end-corrected", channel: str = "groove", dt=None,
-             t_end=None, snapshot_times=(), record_every=None, progress=False, force_window=None, *,
+             t_end=None, snapshot_times=(), record_dt=None, progress=False, force_window=None, *,
              drive: str = "torque", node_mass_fraction: float = NODE_MASS_FRACTION,
              iterations: int = ITERATIONS, error_bias: float = ERROR_BIAS,
              collision_slop: float = COLLISION_SLOP, friction_speed=None, safety: float = SAFETY,
              wall_half_width=None, wall_segment: float = WALL_SEGMENT, gap_bound=None,
-             offset_bound=None) -> "ChannelRun":
+             offset_bound=None, solver_mode=None) -> "ChannelRun":
     """The simulation of simulate() set up (chain placed, space built) but not run: a ChannelRun,
     whose .space is the pymunk space and .run() the simulation (once). Same parameters."""
     require(channel in CHANNELS, "channel", channel, "'groove' or 'walls'")
     require(drive in DRIVES, "drive", drive, "'torque' or 'rest'")
+    solver_mode = SOLVER_MODE[channel] if solver_mode is None else solver_mode
+    require(solver_mode in SOLVER_MODES, "solver_mode", solver_mode, "'BASELINE' or 'AUTO'")
     rod, path = problem.rod, problem.path
     require(rod.rhoA > 0, "rod.rhoA", rod.rhoA, "> 0 kg/m (the chain needs mass)")
     chain = build_chain(rod, N, layout)
@@ -607,11 +677,11 @@ def prepare(problem, N: int, layout: str = "end-corrected", channel: str = "groo
     if force_window is None:
         force_window = 0.0 if channel == "groove" else WALL_FORCE_WINDOW
     require(force_window >= 0, "force_window", force_window, ">= 0 s")
-    if record_every is not None:
-        require(record_every > 0, "record_every", record_every, "> 0 s")
+    if record_dt is not None:
+        require(record_dt > 0, "record_dt", record_dt, "> 0 s")
     settings = dict(channel=channel, drive=drive, iterations=iterations, error_bias=error_bias,
                     collision_slop=collision_slop, collision_bias=COLLISION_BIAS,
-                    collision_persistence=COLLISION_PERSISTENCE, solver_mode="BASELINE", damping=1.0,
+                    collision_persistence=COLLISION_PERSISTENCE, solver_mode=solver_mode, damping=1.0,
                     node_mass_fraction=float(node_mass_fraction), friction_speed=friction_speed,
                     safety=safety, stable_dt=limit, wall_half_width=w if channel == "walls" else None,
                     wall_segment=wall_segment if channel == "walls" else None, gap_bound=gap_bound,
@@ -619,29 +689,7 @@ def prepare(problem, N: int, layout: str = "end-corrected", channel: str = "groo
                     pymunk=pymunk.version, chipmunk=pymunk.chipmunk_version)
     table = _PathTable(path, lo - 0.05 * rod.L, hi + 0.05 * rod.L)
     model = _Model(chain, problem, channel, settings, table)
-    return ChannelRun(problem, chain, model, table, dt, t_end, snapshot_times, record_every, progress, settings)
-
-
-class ChannelRun:
-    """A prepared channel simulation (prepare()): .space, .chain, .dt, .settings; run() once."""
-
-    def __init__(self, problem, chain, model, table, dt, t_end, snapshot_times, record_every, progress, settings):
-        self.problem, self.chain, self.model, self.table = problem, chain, model, table
-        self.dt, self.t_end, self.settings = dt, t_end, settings
-        self._args = (snapshot_times, record_every, progress)
-        self._done = False
-
-    @property
-    def space(self):
-        return self.model.space
-
-    def run(self) -> Trajectory:
-        if self._done:
-            raise RuntimeError("a ChannelRun runs once; prepare() another")
-        self._done = True
-        snapshot_times, record_every, progress = self._args
-        return _run(self.problem, self.chain, self.model, self.table, self.dt, self.t_end, snapshot_times,
-                    record_every, progress, self.settings)
+    return ChannelRun(problem, chain, model, table, dt, t_end, snapshot_times, record_dt, progress, settings)
 
 
 def _span(problem):
@@ -657,258 +705,221 @@ def _span(problem):
     return max(lo, problem.path.xi_min + eps), min(hi, problem.path.xi_max - eps)
 
 
-def _run(problem, chain, model, table, dt, t_end, snapshot_times, record_every, progress, settings):
-    N = chain.N
-    path, act, rod = problem.path, problem.actuation, problem.rod
-    space = model.space
-    groove = model.channel == "groove"
-    rl, rn, rc = model.rl, model.rn, model.rc
-    mL, IL, mN = model.mL, model.IL, model.mN
-    l = chain.link_lengths
-    c = chain.joint_stiffness
-    gamma, v_f = rod.gamma, settings["friction_speed"]
-    gl = gamma * l
-    passive = isinstance(act, Zero)
-    drive_rest = model.drive_rest
-    set_rest = _cp.cpDampedRotarySpringSetRestAngle
-    sp_ptr = model.spring_ptr
-    pl = model.placement
-    nsteps = int(math.ceil(t_end / dt - 1e-9))
-    stop = problem.s0_stop
-    sgn = 0.0 if stop is None else math.copysign(1.0, stop - problem.s0_init)
-    every = 1 if record_every is None else max(1, int(round(record_every / dt)))
-    e_every = max(1, int(round(ENERGY_EVERY / dt)))
-    plan = _SnapshotPlan(snapshot_times, dt, nsteps, settings["force_window"])
-    recovery = _ImpulseRecovery(model) if groove and plan.items else None
-    gap_bound, offset_bound = settings["gap_bound"], settings["offset_bound"]
-    set_arr = model.set_arr
-    need_write = groove or gamma > 0 or not passive and not drive_rest
+class ChannelRun(ChainDriver):
+    """A prepared channel simulation (prepare()): .space, .chain, .dt, .settings; run() once (it
+    continues from where step() left off), or step() by step (multibody.driver.ChainDriver). The
+    hooks below are the pymunk physics of one step; records, snapshots, energy balance and checks
+    are the driver's."""
 
-    xi = np.array(pl["xi"], dtype=float)               # projections of the current node positions
-    th_c = path.theta(xi)
-    cs, sn = np.cos(th_c), np.sin(th_c)                # tangents near there (for the next guess)
-    normals = np.stack([-sn, cs], axis=1)              # grooves' normals in the last step
-    rest = chain.rest_angles(act, 0.0)                 # rest angles in force at t_n
-    torque = np.zeros(N)                               # actuation torques on the links ('torque')
-    F_links = np.zeros((N, 2))                         # friction on the links in the last step
-    times, s0s, s0d, heads = [], [], [], []
-    e_t, e_err = [], []
-    s0_prev = problem.s0_init
-    W_act = D_fric = 0.0
-    g_prev = rest_prev = None                          # dU/drest and rest at the last energy sample
-    P_prev = 0.0                                       # friction power there
-    t_prev = 0.0
-    E0 = None
-    E_scale = 0.0
-    T = U = 0.0
-    max_gap = max_off = fit_res = 0.0
-    S_prev = None
-    status, message = "completed", f"reached t_end = {t_end:g} s"
-    step_time = 0.0
-    wall0 = _time.perf_counter()
-    bar = None
-    if progress:
-        from tqdm import tqdm
-        bar = tqdm(total=nsteps, disable=None, delay=3.0, file=sys.stderr, mininterval=0.5,
-                   desc=f"pymunk {model.channel} N={N}", unit="step")
-    n, t = 0, 0.0
-    try:
-        while True:
-            t = n * dt
-            S = model.read()
-            Pn, Vn = S[rn, 1:3], S[rn, 3:5]
-            # ---- projections of the predicted positions x_{n+1} = x_n + dt v_n
-            q = Pn + dt * Vn
-            guess = xi + dt * (Vn[:, 0] * cs + Vn[:, 1] * sn)
-            g0, g1 = guess[0], guess[-1]
-            if not (table.safe_lo <= g0 <= table.safe_hi and table.safe_lo <= g1 <= table.safe_hi):
-                table.ensure(min(g0, g1), max(g0, g1), t, n)
-            try:
-                val = table.eval(guess)
-            except IndexError:                         # a NaN inside the chain
-                raise SimulationError(f"pymunk chain N = {N}: non-finite node positions (blow-up)", t, n)
-            G2, T2 = val[:, 0:2], val[:, 2:4]          # Gamma and its unit tangent at the guess
-            dq = q - G2
-            # one Newton step on (q - Gamma).T = 0 from the guess: d ~ dt^2 |a| < 1e-6 m, so the
-            # dropped terms (k d^2 / 2 in the foot point, k * offset in the step) are < 1e-11 m
-            d = dq[:, 0] * T2[:, 0] + dq[:, 1] * T2[:, 1]
-            Pc = G2 + d[:, None] * T2
-            th_next = val[:, 4] + val[:, 5] * d
-            xi_next = guess + d
-            # ---- records at t_n
-            s0 = float(xi[0])
-            sdot = problem.s0dot_init if n == 0 else (float(xi_next[0]) - s0_prev) / (2 * dt)
-            hit = stop is not None and n > 0 and sgn * (s0 - stop) >= 0
-            th = S[rl, 0]
-            if gamma > 0:
-                ex, ey = np.cos(th), np.sin(th)
-                u = S[rl, 3] * ex + S[rl, 4] * ey       # sliding speed of each link along its axis
-                Fl = -gl * np.tanh(u / v_f)
-            if n % e_every == 0 or hit or n == nsteps:
-                # the chain's energy at t_n: T from the mean of the two half-step velocities, U at x_n;
-                # W_act and D by the trapezoidal rule between samples (1 ms apart)
-                Vm = S[:, 3:6] if S_prev is None else 0.5 * (S[:, 3:6] + S_prev[:, 3:6])
-                vl, vn = Vm[rl], Vm[rn]
-                T = 0.5 * (float(np.dot(mL, vl[:, 0] ** 2 + vl[:, 1] ** 2)) + float(np.dot(IL, vl[:, 2] ** 2))
-                           + float(np.dot(mN, vn[:, 0] ** 2 + vn[:, 1] ** 2)))
-                dph = th[1:] - th[:-1] - rest
-                U = 0.5 * float(np.dot(c, dph * dph))
-                if not passive:
-                    g_now = -c * dph
-                    if g_prev is not None:
-                        W_act += 0.5 * float(np.dot(g_prev + g_now, rest - rest_prev))
-                    g_prev, rest_prev = g_now, rest.copy()
-                if gamma > 0:
-                    P_now = -float(np.dot(Fl, u))       # dissipation rate, >= 0
-                    if n > 0:
-                        D_fric += 0.5 * (P_prev + P_now) * (t - t_prev)
-                    P_prev = P_now
-                t_prev = t
-                E = T + U - W_act + D_fric
-                if E0 is None:
-                    E0 = E
-                E_scale = max(E_scale, T, U, abs(W_act), D_fric)
-                e_t.append(t)
-                e_err.append(E - E0)
-            if hit:
-                w = (stop - s0s[-1]) / (s0 - s0s[-1])
-                t_hit = times[-1] + w * (t - times[-1])
-                times.append(t_hit)
-                s0s.append(stop)
-                s0d.append(s0d[-1] + w * (sdot - s0d[-1]))
-                heads.append((float(Pn[-1, 0]), float(Pn[-1, 1])))
-                message = f"s0 reached s0_stop = {stop:g} m at t = {t_hit:.9g} s"
-            elif n % every == 0 or n == nsteps:
-                times.append(t)
-                s0s.append(s0)
-                s0d.append(sdot)
-                heads.append((float(Pn[-1, 0]), float(Pn[-1, 1])))
-            # ---- forces and snapshots
-            if n in plan.force_steps:
-                if groove:
-                    g, Pm, Pp, res = recovery.solve(S_prev, S, rest, F_links, normals, dt)
-                    fit_res = max(fit_res, res)
-                    G = (g / dt)[:, None] * normals
-                    tension = 0.5 * ((Pp[:, 0] - Pm[:, 0]) * np.cos(th) + (Pp[:, 1] - Pm[:, 1]) * np.sin(th)) / dt
-                else:
-                    G = _wall_loads(model, dt)
-                    tension = None
-                f = _link_loads(chain, G, th)
-                Fn = _node_lateral(G, th)
-                for it in plan.items:
-                    if it["lo"] <= n <= it["hi"]:
-                        it["f"].append(f)
-                        it.setdefault("Fn", []).append(Fn)
-                        if tension is not None:
-                            it["T"].append(tension)
-            if n in plan.snap_steps:
-                plan.snap_steps[n]["snap"] = (t, Pn[:, 0].copy(), Pn[:, 1].copy(), th.copy())
-            # ---- constraint drift, NaN
-            if n % CHECK_EVERY == 0 or hit or n == nsteps:
-                if not np.all(np.isfinite(S)):
-                    raise SimulationError(f"pymunk chain N = {N}: non-finite body state (blow-up)", t, n)
-                C = S[rl, 1:3]
-                ends = (0.5 * l)[:, None] * np.stack([np.cos(th), np.sin(th)], axis=1)
-                gaps = np.maximum(np.hypot(*(C - ends - Pn[:-1]).T), np.hypot(*(C + ends - Pn[1:]).T))
-                off = np.abs(dq[:, 1] * T2[:, 0] - dq[:, 0] * T2[:, 1])
-                gap, offc = float(gaps.max()), float(off.max())
-                max_gap, max_off = max(max_gap, gap), max(max_off, offc)
-                if gap > gap_bound:
-                    j = int(np.argmax(gaps))
-                    raise SimulationError(f"pymunk chain N = {N}: joint gap {gap:.3g} m at link {j} (s = "
-                                          f"{chain.link_centre_s[j]:.4g} m) exceeds the bound {gap_bound:.3g} m", t, n)
-                if offc > offset_bound:
-                    j = int(np.argmax(off))
-                    raise SimulationError(f"pymunk chain N = {N}: node {j} is {offc:.3g} m off the centreline "
-                                          f"(xi = {xi_next[j]:.6g} m), beyond the bound {offset_bound:.3g} m", t, n)
-            if hit or n >= nsteps:
-                break
-            # ---- drive the next step: carriers, rest angles at t + dt, friction
-            if groove:
-                set_arr[:, 0:3] = S[:, 0:3]
-                set_arr[rc, 0] = th_next
-                set_arr[rc, 1:3] = Pc
-                if (n + 1) in plan.force_steps:
-                    normals = np.stack([-np.sin(th_next), np.cos(th_next)], axis=1)
-            # the tangent at the guess serves the next guess: its angle differs from the foot's by
-            # k d ~ 1e-5 rad, an error of the next guess the Newton step removes
-            cs, sn = T2[:, 0], T2[:, 1]
-            if not passive:
-                rest = chain.rest_angles(act, t + dt)
-                if drive_rest:
-                    for ptr, r in zip(sp_ptr, rest.tolist()):
-                        set_rest(ptr, r)
-                else:
-                    tq = c * rest
-                    torque[0] = -tq[0]
-                    torque[1:-1] = tq[:-1] - tq[1:]
-                    torque[-1] = tq[-1]
-                    set_arr[rl, -1] = torque
-            if gamma > 0:
-                set_arr[rl, -3] = Fl * ex
-                set_arr[rl, -2] = Fl * ey
-                if (n + 1) in plan.force_steps:
-                    F_links = np.stack([Fl * ex, Fl * ey], axis=1)
-            if need_write:
-                model.write()
-            t0 = _time.perf_counter()
-            space.step(dt)
-            step_time += _time.perf_counter() - t0
-            s0_prev = s0
-            S_prev = S.copy()
-            xi = xi_next
-            n += 1
-            if bar is not None and n % 500 == 0:
-                bar.update(500)
-    except SimulationError as exc:
-        diag = _diagnostics(n, e_t, e_err, E_scale, W_act, D_fric, T, U, max_gap, max_off, fit_res,
-                            _time.perf_counter() - wall0, step_time)
-        exc.partial = _trajectory(problem, chain, dt, settings, times, s0s, s0d, heads, plan,
-                                  "failed", str(exc), diag)
-        raise
-    finally:
-        if bar is not None:
-            bar.close()
-    diag = _diagnostics(n, e_t, e_err, E_scale, W_act, D_fric, T, U, max_gap, max_off, fit_res,
-                        _time.perf_counter() - wall0, step_time)
-    return _trajectory(problem, chain, dt, settings, times, s0s, s0d, heads, plan, status, message, diag)
+    engine = "pymunk"
 
+    def __init__(self, problem, chain, model, table, dt, t_end, snapshot_times, record_dt, progress, settings):
+        super().__init__(chain, dt, t_end, s0_init=problem.s0_init, s0dot_init=problem.s0dot_init,
+                         s0_stop=problem.s0_stop, record_dt=record_dt, snapshot_times=snapshot_times,
+                         force_window=settings["force_window"], energy_dt=ENERGY_EVERY, check_every=CHECK_EVERY,
+                         progress=progress, label=f"pymunk {model.channel} N={chain.N}")
+        self.problem, self.model, self.table, self.settings = problem, model, table, settings
+        self._ran = False
+        self._constants()
+        self._initial_state()
 
-def _diagnostics(n, e_t, e_err, E_scale, W_act, D_fric, T, U, max_gap, max_off, fit_res, wall, step_time):
-    err = np.asarray(e_err, dtype=float)
-    scale = E_scale if E_scale > 0 else 1.0
-    keep = np.unique(np.linspace(0, len(err) - 1, min(len(err), 1000)).round().astype(int)) if len(err) else []
-    return {"steps": int(n),
-            "energy_balance": float(np.max(np.abs(err)) / scale) if err.size else float("nan"),
-            "energy_scale": float(scale),
-            "energy_time": [float(e_t[i]) for i in keep],
-            "energy_error": [float(err[i]) for i in keep],
-            "kinetic_energy": float(T), "bending_energy": float(U),
-            "work_actuation": float(W_act), "friction_dissipation": float(D_fric),
-            "max_joint_gap": float(max_gap), "max_offset": float(max_off),
-            "force_fit_residual": float(fit_res),
-            "wall_seconds": float(wall), "step_seconds": float(step_time)}
+    @property
+    def space(self):
+        return self.model.space
 
+    def run(self) -> Trajectory:
+        if self._ran or self.done:
+            raise RuntimeError("a ChannelRun runs once; prepare() another")
+        self._ran = True
+        return super().run()
 
-def _trajectory(problem, chain, dt, settings, times, s0s, s0d, heads, plan, status, message, diag):
-    snaps = []
-    for it in plan.items:
-        if it["snap"] is None:
-            continue
-        t, x, y, th = it["snap"]
-        f = np.mean(it["f"], axis=0) if it["f"] else np.full(chain.N, np.nan)
-        T = np.mean(it["T"], axis=0) if it["T"] else None
-        Fn = np.mean(it["Fn"], axis=0) if it.get("Fn") else None
-        snaps.append(Snapshot(t=t, x=x, y=y, s_link=chain.link_centre_s.copy(), f_link=f, tension=T,
-                              link_angle=th, F_node=Fn, s_node=None if Fn is None else chain.node_s.copy()))
-    params = dict(settings)
-    params.update({"chain": chain.describe(), "s0_init": problem.s0_init, "s0dot_init": problem.s0dot_init,
-                   "s0_stop": problem.s0_stop, "force_samples": {str(it["t"]): len(it["f"]) for it in plan.items}})
-    return Trajectory(engine="pymunk", links=chain.N, layout=chain.layout, dt=dt, params=params,
-                      time=np.asarray(times, dtype=float), s0=np.asarray(s0s, dtype=float),
-                      s0_dot=np.asarray(s0d, dtype=float), snapshots=snaps, diagnostics=diag,
-                      head=np.asarray(heads, dtype=float).reshape(-1, 2), status=status, message=message)
+    # ---- set-up ----------------------------------------------------------------------------------
+    def _constants(self):
+        m, chain, rod = self.model, self.chain, self.problem.rod
+        self.groove = m.channel == "groove"
+        self.l, self.c = chain.link_lengths, chain.joint_stiffness
+        self.gamma, self.v_f = rod.gamma, self.settings["friction_speed"]
+        self.gl = self.gamma * self.l
+        self.passive = isinstance(self.problem.actuation, Zero)
+        self.recovery = _ImpulseRecovery(m) if self.groove and self.plan.items else None
+        self.need_write = self.groove or self.gamma > 0 or not self.passive and not m.drive_rest
+        self.step_seconds = 0.0
+        self.fit_res = 0.0
+        self.neg_gl = -self.gl
+        self.rest_table = _RestTable(chain, self.problem.actuation, self.dt, m.drive_rest)
+        self.E_xy = np.zeros((chain.N, 2))               # link axes (cos, sin) at t_n ...
+        self.E = self.E_xy.view(np.complex128)[:, 0]     # ... as cos + i sin
+        # kinetic energy weights of the batch rows [vx, vy, omega]: T = (1/2) sum w v^2
+        w = np.zeros((m.n_bodies, 3))
+        w[m.rl, 0] = w[m.rl, 1] = m.mL
+        w[m.rl, 2] = m.IL
+        w[m.rn, 0] = w[m.rn, 1] = m.mN
+        self.w_kin = w
+        # complex views: body row r has x + iy at 3 r and (vx + i vy or fx + i fy) at 3 r + 1
+        self.z_node, self.z_node_v = _zrows(m.rn, 0), _zrows(m.rn, 1)
+        self.z_link, self.z_link_v = _zrows(m.rl, 0), _zrows(m.rl, 1)
+        self.z_carrier = _zrows(m.rc, 0)
+        self.set_z = m.set_arr.reshape(-1)[1:-1].view(np.complex128) if self.groove else None
 
+    def _initial_state(self):
+        xi = np.array(self.model.placement["xi"], dtype=float)
+        th_c = self.problem.path.theta(xi)
+        self.xi = xi                                     # projections of the current node positions
+        cs, sn = np.cos(th_c), np.sin(th_c)
+        self.tan_c = cs - 1j * sn                        # conjugate tangents near there (the next guess)
+        self.normals = np.stack([-sn, cs], axis=1)       # grooves' normals in the last step
+        self.rest = self.chain.rest_angles(self.problem.actuation, 0.0)   # rest angles in force at t_n
+        self.F_links = np.zeros((self.chain.N, 2))       # friction on the links in the last step
+        self.S_prev = None
+        self.s0_prev = self.problem.s0_init
+
+    # ---- the driver's hooks ----------------------------------------------------------------------
+    def _observe(self) -> float:
+        """The state at t_n, and the projections of the predicted node positions x_n + dt v_n.
+        Planar vectors as complex numbers x + iy (views on the batch rows): half the numpy calls."""
+        m, dt, table = self.model, self.dt, self.table
+        S = self.S = m.read()
+        Z = self.Z = m.Z                           # x + iy at 3 r, vx + i vy at 3 r + 1
+        P = self.P = Z[self.z_node]
+        V = Z[self.z_node_v]
+        q = P + dt * V
+        guess = self.xi + dt * (V * self.tan_c).real
+        g0, g1 = guess[0], guess[-1]
+        if not (table.safe_lo <= g0 <= table.safe_hi and table.safe_lo <= g1 <= table.safe_hi):
+            table.ensure(min(g0, g1), max(g0, g1), self.t, self.n)
+        try:
+            val = table.eval(guess)
+        except IndexError:                         # a NaN inside the chain
+            raise SimulationError(f"pymunk chain N = {self.chain.N}: non-finite node positions (blow-up)",
+                                  self.t, self.n) from None
+        vz = val.view(np.complex128)               # Gamma, its unit tangent, Theta + i k at the guess
+        G, T = vz[:, 0], vz[:, 1]
+        self.T = T
+        self.tan_c_next = T.conj()
+        dq = self.dq = q - G
+        # one Newton step on (q - Gamma).T = 0 from the guess: d ~ dt^2 |a| < 1e-6 m, so the
+        # dropped terms (k d^2 / 2 in the foot point, k * offset in the step) are < 1e-11 m
+        d = (dq * self.tan_c_next).real
+        self.Pc = G + d * T
+        self.th_next = val[:, 4] + val[:, 5] * d
+        self.xi_next = guess + d
+        th = self.th = S[m.rl, 0]
+        if self.gamma > 0:
+            np.cos(th, out=self.E_xy[:, 0])
+            np.sin(th, out=self.E_xy[:, 1])
+            u = self.u = (Z[self.z_link_v] * self.E.conj()).real     # sliding speed of each link along its axis
+            self.Fl = self.neg_gl * np.tanh(u / self.v_f)
+        return float(self.xi[0])
+
+    def _s0_dot(self) -> float:
+        """Central difference of the projections (second order)."""
+        if self.n == 0:
+            return self.problem.s0dot_init
+        return (float(self.xi_next[0]) - self.s0_prev) / (2 * self.dt)
+
+    def _head(self):
+        p = self.P[-1]
+        return float(p.real), float(p.imag)
+
+    def _energy(self):
+        """T from the mean of the two half-step velocities around t_n, U at x_n."""
+        S = self.S
+        Vm = S[:, 3:6] if self.S_prev is None else 0.5 * (S[:, 3:6] + self.S_prev[:, 3:6])
+        T = 0.5 * float(np.vdot(self.w_kin, Vm * Vm))
+        th = self.th
+        dph = th[1:] - th[:-1] - self.rest
+        U = 0.5 * float(np.dot(self.c, dph * dph))
+        g = None if self.passive else -self.c * dph
+        P = -float(np.dot(self.Fl, self.u)) if self.gamma > 0 else None      # dissipation rate, >= 0
+        return T, U, g, None if self.passive else self.rest, P
+
+    def _forces(self) -> dict:
+        th = self.th
+        if self.groove:
+            g, Pm, Pp, res = self.recovery.solve(self.S_prev, self.S, self.rest, self.F_links, self.normals, self.dt)
+            self.fit_res = max(self.fit_res, res)
+            G = (g / self.dt)[:, None] * self.normals
+            tension = 0.5 * ((Pp[:, 0] - Pm[:, 0]) * np.cos(th) + (Pp[:, 1] - Pm[:, 1]) * np.sin(th)) / self.dt
+        else:
+            G = _wall_loads(self.model, self.dt)
+            tension = None
+        return {"f_link": _link_loads(self.chain, G, th), "F_node": _node_lateral(G, th), "tension": tension}
+
+    def _shape(self) -> dict:
+        return {"x": self.P.real.copy(), "y": self.P.imag.copy(), "link_angle": self.th.copy()}
+
+    def _check(self):
+        th, P = self.th, self.P
+        ends = (0.5 * self.l) * (np.cos(th) + 1j * np.sin(th))
+        C = self.Z[self.z_link]
+        gaps = np.maximum(np.abs(C - ends - P[:-1]), np.abs(C + ends - P[1:]))
+        off = np.abs((self.dq * self.tan_c_next).imag)
+        sl, xi = self.chain.link_centre_s, self.xi_next
+        gap = Drift("max_joint_gap", float(gaps.max()), self.settings["gap_bound"],
+                    lambda: f"the joint gap [m] at link {int(np.argmax(gaps))} (s = "
+                            f"{sl[int(np.argmax(gaps))]:.4g} m)")
+        offc = Drift("max_offset", float(off.max()), self.settings["offset_bound"],
+                     lambda: f"the distance [m] of node {int(np.argmax(off))} off the centreline (xi = "
+                             f"{xi[int(np.argmax(off))]:.6g} m)")
+        return self.S, (gap, offc)
+
+    def _step_impl(self):
+        """Drive the step from t_n: carriers, rest angles at t_n + dt, friction; then space.step."""
+        m, dt = self.model, self.dt
+        force_next = (self.n + 1) in self.force_steps
+        if self.groove:
+            m.set_arr[:, 0:3] = self.S[:, 0:3]
+            m.set_arr[m.rc, 0] = self.th_next
+            self.set_z[self.z_carrier] = self.Pc
+            if force_next:
+                self.normals = np.stack([-np.sin(self.th_next), np.cos(self.th_next)], axis=1)
+        # the tangent at the guess serves the next guess: its angle differs from the foot's by
+        # k d ~ 1e-5 rad, an error of the next guess the Newton step removes
+        self.tan_c = self.tan_c_next
+        if not self.passive:
+            self._drive(self.n)
+        if self.gamma > 0:
+            F = self.Fl * self.E
+            self._set_friction(F)
+            if force_next:
+                self.F_links = F.view(np.float64).reshape(-1, 2)
+        if self.need_write:
+            m.write()
+        t0 = _time.perf_counter()
+        m.space.step(dt)
+        self.step_seconds += _time.perf_counter() - t0
+        self.s0_prev = float(self.xi[0])
+        self.S_prev = self.S
+        self.xi = self.xi_next
+
+    def _set_friction(self, F):
+        if self.groove:                            # rows [a, x, y, fx, fy, t]: fx + i fy at 3 r + 1
+            self.set_z[self.z_link_v] = F
+        else:                                      # rows [fx, fy, t]
+            self.model.set_arr[self.model.rl, 0:2] = F.view(np.float64).reshape(-1, 2)
+
+    def _drive(self, n):
+        """Rest angles alpha(s_j, t_n + dt) l_j: into the springs ('rest') or as torque pairs c_j rest_j
+        (+ on link j+1, - on link j; 'torque')."""
+        rest, torque = self.rest_table.row(n)
+        self.rest = rest
+        m = self.model
+        if m.drive_rest:
+            m.set_rest_angles(rest)
+        else:
+            m.set_arr[m.rl, -1] = torque
+
+    def _params(self) -> dict:
+        pb, chain = self.problem, self.chain
+        params = dict(self.settings)
+        params.update({"chain": chain.describe(), "s0_init": pb.s0_init, "s0dot_init": pb.s0dot_init,
+                       "s0_stop": pb.s0_stop})
+        return params
+
+    def _diagnostics(self) -> dict:
+        return {"max_joint_gap": float(self.drift_max.get("max_joint_gap", 0.0)),
+                "max_offset": float(self.drift_max.get("max_offset", 0.0)),
+                "force_fit_residual": float(self.fit_res), "step_seconds": float(self.step_seconds)}
 
 # ----------------------------------------------------------------------------------------------
 # the engine contract (multibody.engine)
@@ -927,7 +938,8 @@ class PymunkOptions:
     error_bias : fraction of a joint error left after 1 s; collision_slop [m]; friction_speed [m/s]
     (None: from dt); safety : default dt = safety * stable_dt; wall_half_width [m] (None: min(l/4,
     2 mm)); wall_segment [m]; force_window [s] (None: one step for grooves, 10 ms for walls);
-    record_every [s] (None: every step); node_mass_fraction : share of the mass on the nodes."""
+    record_dt [s] (None: every step); node_mass_fraction : share of the mass on the nodes;
+    solver_mode : 'BASELINE' or 'AUTO' (None: SOLVER_MODE[channel])."""
 
     channel: str = "groove"
     drive: str = "torque"
@@ -939,8 +951,9 @@ class PymunkOptions:
     wall_half_width: float | None = None
     wall_segment: float = WALL_SEGMENT
     force_window: float | None = None
-    record_every: float | None = None
+    record_dt: float | None = None
     node_mass_fraction: float = NODE_MASS_FRACTION
+    solver_mode: str | None = None
 
     def __post_init__(self):
         require(self.channel in CHANNELS, "channel", self.channel, "'groove' or 'walls'")
@@ -949,6 +962,8 @@ class PymunkOptions:
                 and self.iterations >= 1, "iterations", self.iterations, "an integer >= 1")
         require(0.0 < float(self.error_bias) < 1.0, "error_bias", self.error_bias, "in (0, 1)")
         require(0 < float(self.safety) <= 1, "safety", self.safety, "in (0, 1]")
+        require(self.solver_mode is None or self.solver_mode in SOLVER_MODES, "solver_mode", self.solver_mode,
+                "'BASELINE', 'AUTO' or None")
 
 
 class PymunkEngine(_Engine):

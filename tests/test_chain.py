@@ -137,3 +137,108 @@ def test_inscribed_energy_gives_the_first_and_second_order_chains():
     for layout in ("end-corrected", "tiled"):
         assert _order(Ns, err[layout]) > 1.8
         assert abs(err[layout][1]) < 1e-3
+
+
+# ---- the chain-run driver (multibody.driver) ------------------------------------------------------
+from activerod.multibody.driver import ChainDriver, Drift  # noqa: E402
+from activerod.multibody.record import SimulationError  # noqa: E402
+
+
+class SlidingChain(ChainDriver):
+    """A straight chain sliding along x, with Coulomb friction gamma per unit length and a viscous
+    drag c [N s/m], integrated by explicit Euler: a real simulator whose answers are known. With
+    friction alone it decelerates at a = gamma / rhoA exactly (the scheme is exact for constant
+    force), and its discrete energy balance closes exactly; the drag is unstable for dt > 2 m / c."""
+
+    engine = "sliding"
+
+    def __init__(self, rod, N, dt, t_end, v0, drag=0.0, speed_bound=math.inf, **kw):
+        super().__init__(build_chain(rod, N, "uniform"), dt, t_end, s0_init=0.0, s0dot_init=v0, **kw)
+        self.m, self.F_c = rod.rhoA * rod.L, rod.gamma * rod.L
+        # numpy floats: a blown-up run overflows to inf and nan (Python floats would raise)
+        self.x, self.v, self.c, self.speed_bound = np.float64(0.0), np.float64(v0), float(drag), speed_bound
+
+    def _observe(self):
+        return self.x
+
+    def _s0_dot(self):
+        return self.v
+
+    def _head(self):
+        return self.x + self.chain.rod.L, 0.0
+
+    def _energy(self):
+        with np.errstate(over="ignore", invalid="ignore"):
+            return 0.5 * self.m * self.v ** 2, 0.0, None, None, self.c * self.v ** 2 + self.F_c * abs(self.v)
+
+    def _forces(self):
+        return {"f_link": np.zeros(self.chain.N)}          # a straight chain carries no lateral load
+
+    def _shape(self):
+        n = self.chain.N + 1
+        return {"x": self.x + self.chain.node_s, "y": np.zeros(n), "link_angle": np.zeros(n - 1)}
+
+    def _check(self):
+        return np.array([self.x, self.v]), (Drift("max_speed", abs(self.v), self.speed_bound, "the speed [m/s]"),)
+
+    def _step_impl(self):
+        with np.errstate(over="ignore", invalid="ignore"):
+            F = -self.c * self.v - self.F_c * np.sign(self.v)
+            self.x += self.v * self.dt
+            self.v += F / self.m * self.dt
+
+
+def test_driver_records_snapshots_and_the_stop_event():
+    """No friction: s0 = v0 t. Records every record_dt, the last one interpolated to s0_stop (exact
+    for a linear s0), a snapshot's shape at the nearest step and its forces over the window."""
+    rod = Rod(L=0.2, EJ=1e-3, rhoA=1.0)
+    run = SlidingChain(rod, 4, 1e-2, 1.0, 0.1, s0_stop=0.05, record_dt=0.1, snapshot_times=(0.2,),
+                       force_window=0.05)
+    tr = run.run()
+    assert tr.status == "completed" and "s0_stop" in tr.message
+    assert np.allclose(np.diff(tr.time[:-1]), 0.1, rtol=1e-9)
+    assert tr.time[-1] == pytest.approx(0.5, abs=1e-12) and tr.s0[-1] == 0.05
+    snap = tr.snapshots[0]
+    assert snap.t == pytest.approx(0.2) and snap.x[0] == pytest.approx(0.02, abs=1e-15)
+    assert tr.params["force_samples"] == {"0.2": 5}            # steps 18..22: +-round(0.025 / dt)
+    assert np.allclose(tr.head[:, 0] - tr.s0, rod.L)
+    assert tr.diagnostics["energy_balance"] < 1e-12           # no force: T is constant
+    with pytest.raises(RuntimeError, match="ended"):
+        run.step()
+
+
+def test_driver_stall_and_energy_balance():
+    """Coulomb friction alone: s0' falls linearly at gamma / rhoA and the run stops, 'stalled', within
+    a step of v0 rhoA / gamma; T + D stays T(0) (the trapezoidal D is exact for a linear speed)
+    except over the last step, where the speed crosses zero."""
+    rod = Rod(L=0.2, EJ=1e-3, rhoA=1.0, gamma=0.5)
+    dt, v0 = 1e-3, 0.1
+    run = SlidingChain(rod, 4, dt, 1.0, v0, stall_speed=0.0, energy_dt=dt)
+    steps = 0
+    while run.step():
+        steps += 1
+        assert run.trajectory().status == "running"
+    tr = run.trajectory()
+    assert tr.status == "stalled" and "s0'" in tr.message
+    assert abs(tr.time[-1] - v0 * rod.rhoA / rod.gamma) <= dt
+    assert np.allclose(tr.s0_dot, v0 - rod.gamma / rod.rhoA * tr.time, atol=1e-12)
+    E0 = 0.5 * rod.rhoA * rod.L * v0 ** 2
+    err = np.abs(tr.diagnostics["energy_error"])
+    assert np.max(err[:-1]) < 1e-12 * E0 and err[-1] < 1e-3 * E0
+
+
+def test_driver_blow_up_stops_with_where_and_the_partial_trajectory():
+    """The explicit drag at dt = 3 m / c: |v| grows by 2 a step; the speed bound catches it."""
+    rod = Rod(L=0.2, EJ=1e-3, rhoA=1.0)
+    m = rod.rhoA * rod.L
+    run = SlidingChain(rod, 4, 3e-2, 10.0, 0.1, drag=m / 1e-2, speed_bound=10.0, check_every=1)
+    with pytest.raises(SimulationError, match="the speed .* beyond the bound") as e:
+        run.run()
+    assert e.value.step == 7 and e.value.t == pytest.approx(0.21)    # 0.1 * 2^7 > 10 m/s
+    part = e.value.partial
+    # the records run to the failing step (recorded before it is checked)
+    assert part.status == "failed" and len(part.time) == 8 and part.diagnostics["max_speed"] == pytest.approx(6.4)
+    # a non-finite state is caught even when no drift says so
+    run = SlidingChain(rod, 4, 3e-2, 100.0, 1e300, drag=m / 1e-2, check_every=1)
+    with pytest.raises(SimulationError, match="non-finite state"):
+        run.run()

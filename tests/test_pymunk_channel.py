@@ -8,7 +8,7 @@ import pymunk.batch
 import pytest
 
 import activerod.multibody.pymunk_channel as pc
-from activerod.continuum.actuation import Alpha1, Alpha2, AlphaAct, AlphaBend, Zero
+from activerod.continuum.actuation import Alpha1, Alpha2, AlphaAct, AlphaBend, UserActuation, Zero
 from activerod.continuum.channel import solve_channel
 from activerod.continuum.paths import Circle, Sinusoid, Spiral
 from activerod.continuum.problems import ChannelProblem
@@ -242,7 +242,7 @@ def test_friction_regularisation_has_no_effect_while_sliding():
 
 def test_records_and_pinned_settings(capsys):
     pb = spiral_active(1, t_end=0.05)
-    tr = pc.simulate(pb, 12, dt=1e-3, snapshot_times=(0.0, 0.025), record_every=0.01, progress=True)
+    tr = pc.simulate(pb, 12, dt=1e-3, snapshot_times=(0.0, 0.025), record_dt=0.01, progress=True)
     assert capsys.readouterr().err == ""                # no bar when stderr is not a terminal
     assert tr.params["pymunk"] == pymunk.version and tr.params["iterations"] == pc.ITERATIONS
     assert tr.params["collision_slop"] == pc.COLLISION_SLOP and tr.params["solver_mode"] == "BASELINE"
@@ -252,6 +252,65 @@ def test_records_and_pinned_settings(capsys):
     assert np.all(np.diff(tr.s0) < 0)                   # continuous, moving into the spiral
     d = tr.to_dict()
     assert d["engine"] == "pymunk" and d["links"] == 12
+
+
+def test_step_by_step_is_the_same_run():
+    """ChannelRun.step() (the driver's public step) to the end gives run()'s trajectory; a finished
+    run refuses another step, and a prepared run runs once."""
+    pb = sinusoid("bend", t_end=0.03)
+    a = pc.prepare(pb, 12, snapshot_times=(0.02,)).run()
+    run = pc.prepare(pb, 12, snapshot_times=(0.02,))
+    n = 0
+    while run.step():
+        n += 1
+    b = run.trajectory()
+    assert n == b.diagnostics["steps"] == a.diagnostics["steps"] and b.status == "completed"
+    assert np.array_equal(a.s0, b.s0) and np.array_equal(a.time, b.time)
+    assert np.array_equal(a.snapshots[0].f_link, b.snapshots[0].f_link)
+    with pytest.raises(RuntimeError):
+        run.step()
+    with pytest.raises(RuntimeError, match="runs once"):
+        run.run()
+
+
+def test_walls_auto_solver_keeps_s0():
+    """SolverMode.AUTO (the walls' default) against BASELINE on the literal walls: the same s0 (they
+    agreed bit for bit on every case measured; 1e-12 m leaves room for round-off)."""
+    pb = circle_problem(t_end=0.1)
+    auto = pc.simulate(pb, 16, channel="walls")
+    base = pc.simulate(pb, 16, channel="walls", solver_mode="BASELINE")
+    assert auto.params["solver_mode"] == "AUTO" and base.params["solver_mode"] == "BASELINE"
+    assert np.max(np.abs(auto.s0 - base.s0)) < 1e-12
+    with pytest.raises(ParameterError, match="solver_mode"):
+        pc.simulate(pb, 8, solver_mode="FAST")
+
+
+def test_batch_layout_is_checked():
+    """The column order the module reads is pymunk.batch's own layout; another order is refused."""
+    F = pymunk.batch.BodyFields
+    assert pc._columns(pc._GET, (F.ANGLE, F.POSITION, F.VELOCITY, F.ANGULAR_VELOCITY)) == 6
+    with pytest.raises(ImportError, match="pymunk.batch packs"):
+        pc._columns(pc._GET, (F.POSITION, F.ANGLE, F.VELOCITY, F.ANGULAR_VELOCITY))
+
+
+def test_rest_angle_blocks_are_the_single_calls():
+    """Rest angles evaluated for 64 steps at once equal one chain.rest_angles call per step, bit for
+    bit; an actuation that takes only scalar times is called once per step, with the same numbers."""
+    pb = sinusoid("bend")
+    chain = build_chain(pb.rod, 16)
+    dt = 1e-3
+    table = pc._RestTable(chain, pb.actuation, dt, drive_rest=False)
+    assert table.blocks
+    for n in (0, 63, 64, 200):
+        rest, torque = table.row(n)
+        ref = chain.rest_angles(pb.actuation, n * dt + dt)
+        assert np.array_equal(rest, ref)
+        tq = chain.joint_stiffness * ref
+        assert np.array_equal(torque, np.concatenate([[-tq[0]], tq[:-1] - tq[1:], [tq[-1]]]))
+    scalar = UserActuation(lambda s, t: 2.0 * s * math.sin(t))
+    table = pc._RestTable(chain, scalar, dt, drive_rest=True)
+    assert not table.blocks
+    assert np.array_equal(table.row(5)[0], chain.rest_angles(scalar, 5 * dt + dt)) and table.row(5)[1] is None
 
 
 # ---- slow: convergence and the paper's channel cases ---------------------------------------------
@@ -304,7 +363,7 @@ def test_channel_cases_follow_the_continuum(case, channel):
     else:
         pb = spiral_active(int(case[-1]), t_end=2.0)
     ref = solve_channel(pb.rod, pb.path, pb.actuation, pb.s0_init, pb.s0dot_init, pb.t_end, s0_stop=pb.s0_stop)
-    tr = pc.simulate(pb, 64, "end-corrected", channel=channel, record_every=0.01)
+    tr = pc.simulate(pb, 64, "end-corrected", channel=channel, record_dt=0.01)
     assert _s0_error(tr, ref) < (0.01 if channel == "groove" else 0.02)
 
 
@@ -315,5 +374,5 @@ def test_sinusoid_act_drifts_but_stays_near_the_continuum():
     pb = sinusoid("act")
     ref = solve_channel(pb.rod, pb.path, pb.actuation, pb.s0_init, pb.s0dot_init, pb.t_end)
     for channel in ("groove", "walls"):
-        tr = pc.simulate(pb, 64, "end-corrected", channel=channel, record_every=0.01)
+        tr = pc.simulate(pb, 64, "end-corrected", channel=channel, record_dt=0.01)
         assert _s0_error(tr, ref) < 0.03
