@@ -6,6 +6,7 @@ chain model against it (engine, N values, layouts, metrics and the checks that d
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -15,6 +16,8 @@ from ..continuum.actuation import Alpha1, Alpha2, AlphaAct, AlphaBend, Zero
 from ..continuum.paths import Sinusoid, Spiral
 from ..continuum.problems import ChannelProblem, FreePathProblem
 from ..continuum.rod import G_ACCEL, ParameterError, Rod
+from .metric_registry import METRICS, REFERENCES, STUDY_METRICS
+from .requirements import TIERS, Check  # noqa: F401 (Check is declared with the cases)
 
 
 class UnknownCaseError(KeyError):
@@ -23,37 +26,11 @@ class UnknownCaseError(KeyError):
 
 
 @dataclass(frozen=True)
-class Check:
-    """One pass/fail criterion on a study.
-
-    kind:
-      'max'       metric <= value at every N in `at` (or the finest N when at is empty);
-      'order'     observed order of metric within [value, upper];
-      'shrinks'   metric decreases from the coarsest to the finest N (by a factor >= value);
-      'stall'     the chain's run stops as 'stalled' at every N (the departure finding);
-      'no_stall'  no run stalls;
-      'min'       metric >= value at every N in `at` (or the finest);
-      'below'     metric < other at the finest N;
-      'near'      |metric - other| <= value at the finest N.
-    finding=True marks a check that holds a known departure from the paper (it is reported among
-    the findings; it still must hold for the study to pass). goal=True marks an aspiration: reported
-    as met or missed, it does not decide pass/fail.
-    """
-
-    metric: str
-    kind: str
-    value: float = 0.0
-    upper: float = math.inf
-    layout: str | None = None
-    at: tuple = ()
-    text: str = ""
-    other: str = ""
-    finding: bool = False
-    goal: bool = False
-
-
-@dataclass(frozen=True)
 class Study:
+    """A chain model held against the continuum: its engine, the requirement line and the checks
+    that make it up (each declares the tier and N it needs), the N per tier, layouts, horizons
+    (tier -> t_end) and the registry metrics it computes. Unknown metric names, check kinds or
+    tiers are refused here, before any run."""
     engine: str                       # 'pymunk' or 'mujoco'
     requirement: str                  # "The ... chain shall ..."
     links: MappingProxyType           # tier -> tuple of N
@@ -67,9 +44,42 @@ class Study:
     # orders are fitted over N >= asymptotic_from[tier] (coarse chains are pre-asymptotic)
     asymptotic_from: MappingProxyType = field(default_factory=lambda: MappingProxyType({"quick": 16, "full": 32}))
 
+    def __post_init__(self):
+        for name in self.metrics:
+            if name not in STUDY_METRICS:
+                raise ParameterError(f"study ({self.engine}): metric {name!r} is not in the metric registry; "
+                                     f"study metrics: {', '.join(STUDY_METRICS)}")
+        for label in self.continuum:
+            if label not in REFERENCES:
+                raise ParameterError(f"study ({self.engine}): continuum reference {label!r} unknown; "
+                                     f"known: {', '.join(REFERENCES)}")
+        for tier in (*self.links, *self.horizon, *self.checks):
+            if tier not in TIERS:
+                raise ParameterError(f"study ({self.engine}): tier {tier!r} not in {TIERS}")
+        for chk in self.all_checks():
+            for name in filter(None, (chk.metric, chk.other)):
+                if name not in METRICS:
+                    raise ParameterError(f"study ({self.engine}): check {chk.text!r} names metric {name!r}, "
+                                         f"which is not in the metric registry (`activerod metrics`)")
+
+    def all_checks(self) -> tuple:
+        """Every check of the requirement and every goal over the tiers, each with the tier it is
+        declared under (the lowest tier that runs it)."""
+        return tuple(dataclasses.replace(c, tier=t) for t in TIERS for c in self.checks.get(t, ()))
+
+    def requirement_checks(self) -> tuple:
+        return tuple(c for c in self.all_checks() if not c.goal)
+
+    def goals(self) -> tuple:
+        return tuple(c for c in self.all_checks() if c.goal)
+
 
 @dataclass(frozen=True)
 class Case:
+    """A validation case: a continuum direct problem built from named parameters (SI), its snapshot
+    times, the continuum model's requirement line, the studies that hold chains against it, and
+    the analytic references it has (analytic s0, closed-form fields and where they hold, extra
+    residuals), which the checks read instead of the case's name."""
     name: str
     title: str
     kind: str                         # 'channel' or 'free-path'
@@ -79,6 +89,11 @@ class Case:
     builder: Callable
     snapshots: Callable               # params -> tuple of snapshot times
     studies: tuple = ()
+    # what analytic references the case has (read by comparisons.checks, never by case name):
+    analytic_s0: Callable | None = None   # (params, t) -> the s0(t) its inverse problem prescribed
+    closed_forms: Callable | None = None  # params -> key of the closed-form fields (continuum.closed_forms)
+    closed_form_region: str = "body"      # 'body', or 'initial-path': s < L - delta (free path)
+    extra_residuals: tuple = ()           # names in comparisons.checks.RESIDUALS
 
     def resolved(self, overrides: dict | None = None) -> dict:
         """The case's parameters with overrides applied (unknown names refused)."""
@@ -189,23 +204,22 @@ _ACTIVE = dict(SPIRAL, gamma=0.3, V=0.05, s_in=1.0, s_end=0.2, t_end=16.0)
 def _channel_checks(finding_act: bool = False):
     # the requirements hold the end-corrected chain; the uniform (plain) chain is shown beside it:
     # first order, and without the end half-cells its driving force is wrong by O(1/N)
-    full = [Check("s0", "shrinks", 2.0, layout="end-corrected", text="s0 error shrinks with N"),
-            Check("force_weak", "shrinks", 2.0, layout="end-corrected",
-                  text="weak lateral force error shrinks with N"),
-            Check("force_strong", "shrinks", 2.0, layout="end-corrected",
-                  text="pointwise lateral force error (interior links) shrinks with N"),
-            Check("s0", "max", 0.002, at=(64,), layout="end-corrected", goal=True,
+    ec = "end-corrected"
+    quick = [Check("s0", "shrinks", layout=ec, text="s0 error shrinks with N (every successive ratio > 1)")]
+    full = [Check("force_weak", "shrinks", 2.0, layout=ec,
+                  text="weak lateral force error shrinks with N, by 2 or more over the N run"),
+            Check("force_strong", "shrinks", 2.0, layout=ec,
+                  text="pointwise lateral force error (interior links) shrinks with N, by 2 or more"),
+            Check("s0", "max", 0.002, at=(64,), layout=ec, goal=True,
                   text="goal: end-corrected s0 error < 0.2 % of the distance at N = 64")]
     if finding_act:
         # alpha_act has no restoring slope (dF/ds0 = 0): a lag of the chain is never corrected
-        full += [Check("s0", "min", 0.01, at=(64,), layout="end-corrected", finding=True,
+        full += [Check("s0", "min", 0.01, at=(64,), layout=ec, finding=True,
                        text="departure: without a restoring slope the s0 error stays above 1 % at N = 64"),
-                 Check("s0", "max", 0.03, at=(64,), layout="end-corrected",
-                       text="s0 error < 3 % of the distance at N = 64")]
+                 Check("s0", "max", 0.03, at=(64,), layout=ec, text="s0 error < 3 % of the distance at N = 64")]
     else:
-        full.append(Check("s0", "max", 0.01, at=(64,), layout="end-corrected",
-                          text="s0 error < 1 % of the distance at N = 64"))
-    return {"quick": (Check("s0", "shrinks", 1.5, text="s0 error shrinks with N"),), "full": tuple(full)}
+        full.append(Check("s0", "max", 0.01, at=(64,), layout=ec, text="s0 error < 1 % of the distance at N = 64"))
+    return {"quick": tuple(quick), "full": tuple(full)}
 
 
 def _channel_study(horizon_quick, horizon_full=None, finding_act=False, note=""):
@@ -221,6 +235,16 @@ def _channel_study(horizon_quick, horizon_full=None, finding_act=False, note="")
         options=_m({"channel": "groove"}))
 
 
+def _s0_inward(p, t):
+    """s0 = s_in - V t (Section 3(b))."""
+    return p["s_in"] - p["V"] * t
+
+
+def _s0_forward(p, t):
+    """s0 = V t (Section 3(c))."""
+    return p["V"] * t
+
+
 CASES: dict[str, Case] = {}
 
 
@@ -233,32 +257,36 @@ _register(Case(
     requirement="The channel model shall release the passive rod at s0 = xi1 and bring it to xi2 with "
                 "the speed V of (V).",
     figure="Fig. 2", params=_m(_PASSIVE), builder=_spiral_passive,
-    snapshots=lambda p: (0.0, 1.0, 2.0),
+    snapshots=lambda p: (0.0, 1.0, 2.0), extra_residuals=("exit_speed_vs_V",),
     studies=(Study(
         engine="pymunk",
         requirement="The pymunk chain shall reach xi2 with the continuum speed V as N grows: first order "
                     "for the uniform chain, second order for the end-corrected and tiled chains.",
-        links=_m({"quick": (8, 16, 32), "full": (8, 16, 32, 64, 128)}),
+        # the quick tier runs three N (16, 32, 64) so that both orders are fitted, not estimated
+        links=_m({"quick": (16, 32, 64), "full": (8, 16, 32, 64, 128)}),
         layouts=("uniform", "end-corrected", "tiled"),
         metrics=("exit_speed", "energy_balance", "s0"),
         checks=_m({
-            # N = 16..32: the plain chain is pre-asymptotic there (local order 0.78 in the engine notes,
-            # 0.95 only at N = 64..128), hence the lower bound 0.6 in the quick tier
-            "quick": (Check("exit_speed", "order", 0.6, 1.2, layout="uniform",
-                            text="uniform chain: order of the exit-speed error near 1 (pre-asymptotic at N <= 32)"),
-                      Check("exit_speed", "order", 1.5, 3.0, layout="end-corrected",
-                            text="end-corrected chain: order near 2")),
-            "full": (Check("exit_speed", "order", 0.8, 1.2, layout="uniform",
-                           text="uniform chain: order of the exit-speed error in [0.8, 1.2]"),
-                     Check("exit_speed", "order", 1.8, 3.0, layout="end-corrected",
-                           text="end-corrected chain: order >= 1.8"),
-                     Check("exit_speed", "order", 1.8, 3.0, layout="tiled", text="tiled chain: order >= 1.8"),
-                     Check("exit_speed", "max", 0.015, at=(64,), layout="uniform",
-                           text="uniform chain: error < 1.5 % at N = 64"),
-                     Check("exit_speed", "max", 0.001, at=(64,), layout="end-corrected",
-                           text="end-corrected chain: error < 0.1 % at N = 64"),
-                     Check("exit_speed", "max", 0.001, at=(64,), layout="tiled",
-                           text="tiled chain: error < 0.1 % at N = 64")),
+            # N = 16..64: the plain chain is pre-asymptotic below N = 32 (local order 0.78 at
+            # N = 16..32, 0.89 at 32..64 in the engine notes), hence the lower bound 0.7 there
+            "quick": (Check("exit_speed", "order", 0.7, 1.2, layout="uniform", over=(16, 64),
+                            text="uniform chain: order of the exit-speed error in [0.7, 1.2] over N = 16..64"),
+                      Check("exit_speed", "order", 1.8, 3.0, layout="end-corrected", over=(16, 64),
+                            text="end-corrected chain: order of the exit-speed error >= 1.8 over N = 16..64"),
+                      Check("exit_speed", "order", 1.8, 3.0, layout="tiled", over=(16, 64),
+                            text="tiled chain: order of the exit-speed error >= 1.8 over N = 16..64"),
+                      Check("exit_speed", "max", 0.015, at=(64,), layout="uniform",
+                            text="uniform chain: exit-speed error < 1.5 % at N = 64"),
+                      Check("exit_speed", "max", 0.001, at=(64,), layout="end-corrected",
+                            text="end-corrected chain: exit-speed error < 0.1 % at N = 64"),
+                      Check("exit_speed", "max", 0.001, at=(64,), layout="tiled",
+                            text="tiled chain: exit-speed error < 0.1 % at N = 64")),
+            "full": (Check("exit_speed", "order", 0.8, 1.2, layout="uniform", over=(32, None),
+                           text="uniform chain: order of the exit-speed error in [0.8, 1.2] over N >= 32"),
+                     Check("exit_speed", "order", 1.8, 3.0, layout="end-corrected", over=(32, None),
+                           text="end-corrected chain: order >= 1.8 over N >= 32"),
+                     Check("exit_speed", "order", 1.8, 3.0, layout="tiled", over=(32, None),
+                           text="tiled chain: order >= 1.8 over N >= 32")),
         }),
         options=_m({"channel": "groove"})),),
 ))
@@ -271,6 +299,7 @@ for _which, _fig in ((1, "Fig. 3A"), (2, "Fig. 3B")):
                     f"alpha_{_which}, with the lateral force f_{_which} of the corrected closed form.",
         figure=_fig, params=_m(_ACTIVE), builder=_spiral_active(_which),
         snapshots=lambda p: (0.0, 0.5 * p["t_end"], p["t_end"]),
+        analytic_s0=_s0_inward, closed_forms=lambda p, key=f"alpha_{_which}": key,
         # the inward motion s0 = s_in - V t is unstable (a 1e-4 speed perturbation grows by e every
         # 1.4 s in the continuum itself), so chains are compared over 2 s, not the whole 16 s
         studies=(_channel_study(horizon_quick=2.0, horizon_full=2.0,
@@ -285,6 +314,7 @@ for _which, _fig in (("bend", "Fig. 4A"), ("act", "Fig. 4B")):
         requirement=f"The channel model shall keep s0 = V t under alpha_{_which} with the corrected "
                     f"H, N, f of Section 3(c).",
         figure=_fig, params=_m(_snake_params()), builder=_sinusoid(_which), snapshots=_wave_snapshots,
+        analytic_s0=_s0_forward, closed_forms=lambda p, key=_which: key,
         studies=(_channel_study(horizon_quick=1.0, finding_act=_which == "act",
                                 note=(" (error < 3 % of the distance at N = 64; alpha_act has no restoring slope, "
                                       "so a lag is never corrected and the error stays above 1 %)"
@@ -303,13 +333,18 @@ _SERP_FIG = {"serpentine": "Fig. 6A / 7A", "serpentine-soft": "Fig. 6B", "serpen
              "serpentine-bend": "alpha_bend variant of Fig. 6A"}
 
 _TAIL_FREE = _m({"tail_free": {"tail": "free"}})
+# the serpentines' analytic references: s0 = V t, the channel's fields of the base gait on the
+# initial path (s < L - delta), the created path zeta sin(xi/lam)
+_SERP_REFS = dict(analytic_s0=lambda p, t: p["V"] * t, closed_forms=lambda p: p["base"],
+                  closed_form_region="initial-path",
+                  extra_residuals=("created_path_vs_sinusoid", "fields_vs_channel_whole_body"))
 
 _register(Case(
     name="serpentine-bend", title="Serpentine on a plane, alpha_bend + min-norm steering", kind="free-path",
     requirement="The free-path model shall keep s0 = V t and create the path zeta sin(xi/lam) under "
                 "alpha_bend with the steering term, a gait with a restoring slope.",
     figure=_SERP_FIG["serpentine-bend"], params=_m(_serp_params(base="bend")), builder=_serpentine,
-    snapshots=_wave_snapshots,
+    snapshots=_wave_snapshots, **_SERP_REFS,
     studies=(Study(
         engine="mujoco",
         requirement="The MuJoCo chain shall follow the continuum on the robust gait: s0 within 3 % of the "
@@ -320,18 +355,20 @@ _register(Case(
         horizon=_m({"quick": 1.5}),
         metrics=("s0", "head_path", "shape", "force_weak", "force_window", "force_strong", "zigzag"),
         checks=_m({
-            "quick": (Check("s0", "shrinks", 1.5, layout="uniform", text="s0 error shrinks with N"),),
+            # over the quick horizon (1.5 s): trends; the 3 % statement is about the whole period
+            "quick": (Check("s0", "shrinks", text="s0 error shrinks with N (every successive ratio > 1)"),
+                      Check("s0_tail_free", "below", other="s0", layout="uniform",
+                            text="the chain is closer to the tail-free continuum than to the paper's at the "
+                                 "finest N"),
+                      Check("head_path", "shrinks", text="the head's distance from the created path "
+                            "shrinks with N")),
             "full": (Check("s0", "max", 0.03, at=(64,), layout="uniform",
-                           text="s0 error < 3 % of the distance at N = 64"),
-                     Check("s0", "shrinks", 2.0, text="s0 error shrinks with N"),
-                     Check("s0_tail_free", "below", other="s0", layout="uniform",
-                           text="the chain is closer to the tail-free continuum than to the paper's"),
-                     Check("head_path", "shrinks", 1.0, text="the head's distance from the created path "
-                           "shrinks with N"),
+                           text="s0 error < 3 % of the distance at N = 64 over the whole period"),
+                     Check("s0", "shrinks", 2.0, text="s0 error shrinks with N, by 2 or more over the N run"),
                      Check("head_path", "min", 0.01, at=(64,), layout="uniform", finding=True,
                            text="departure: at N = 64 the head strays more than 1 % of L from the created path "
                                 "(a free-path chain has no heading restoring force)"),
-                     Check("force_weak_tail_free", "shrinks", 1.0,
+                     Check("force_weak_tail_free", "shrinks",
                            text="weak lateral-force error against the tail-free continuum shrinks with N"),
                      Check("force_weak", "min", 0.15, at=(64,), layout="uniform", finding=True,
                            text="departure: the weak force error (with end loads) is above 0.15 at N = 64; the "
@@ -341,22 +378,25 @@ _register(Case(
 ))
 
 def _stall_study(name):
-    quick = name == "serpentine"
-    checks = [Check("stall_time", "stall", finding=True, text="every chain stalls within 2 s"),
-              Check("s0_tail_free", "below", other="s0", layout="uniform", finding=True,
-                    text="the chain is closer to the tail-free continuum than to the paper's")]
-    full = list(checks)
-    if name != "serpentine":
+    stall = Check("stall_time", "stall", finding=True, text="every chain stalls within 2 s")
+    closer = Check("s0_tail_free", "below", other="s0", layout="uniform", finding=True,
+                   text="the chain is closer to the tail-free continuum than to the paper's")
+    near = Check("stall_time", "near", 0.15, other="ref_tail_free_stall_time", layout="uniform",
+                 finding=True, text="the uniform chain stalls within 0.15 s of the tail-free continuum "
+                                    "at the finest N")
+    if name == "serpentine":
+        checks = {"quick": (stall, closer, near)}
+    else:
         # coarse chains need not stall: with links longer than the tail layer (EJ/(c_lat V))^(1/3)
         # the drag on the tail links carries part of the couple (measured: serpentine-soft N = 16, 32
         # and serpentine-zeta15 N = 32, uniform, run through 2 s)
-        full[0] = Check("stall_time", "stall", at=(64, 128), finding=True,
-                        text="every chain with N >= 64 stalls within 2 s (coarser ones may not: their tail "
-                             "links are longer than the tail layer and carry part of the couple)")
-    if name != "serpentine-soft":
-        full.append(Check("stall_time", "near", 0.15, other="ref_tail_free_stall_time", layout="uniform",
-                          finding=True, text="the uniform chain stalls within 0.15 s of the tail-free "
-                                             "continuum at the finest N"))
+        full = [Check("stall_time", "stall", at=(64, 128), finding=True,
+                      text="every chain with N >= 64 stalls within 2 s (coarser ones may not: their tail "
+                           "links are longer than the tail layer and carry part of the couple)"), closer]
+        if name != "serpentine-soft":
+            full.append(near)
+        checks = {"full": tuple(full)}
+    quick = name == "serpentine"
     return Study(
         engine="mujoco",
         requirement="Known departure: the MuJoCo chain shall stall within 2 s on the alpha_act serpentine "
@@ -368,7 +408,7 @@ def _stall_study(name):
         layouts=("uniform", "end-corrected"),
         horizon=_m({"quick": 2.0, "full": 2.0}),
         metrics=("s0", "stall_time"),
-        checks=_m({"quick": tuple(checks), "full": tuple(full)}),
+        checks=_m(checks),
         options=_m({"friction": "drag"}), finding=True, continuum=_TAIL_FREE)
 
 
@@ -380,7 +420,7 @@ for _name, _kw in (("serpentine", {}), ("serpentine-soft", {"EJ": 1e-4}), ("serp
                     "the paper's alpha_act with the steering term; the fields away from the head equal the "
                     "channel's alpha_act fields.",
         figure=_SERP_FIG[_name], params=_m(_serp_params(**_kw)), builder=_serpentine,
-        snapshots=_wave_snapshots,
+        snapshots=_wave_snapshots, **_SERP_REFS,
         studies=(_stall_study(_name),),
     ))
 

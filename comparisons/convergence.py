@@ -2,7 +2,9 @@
 
 Conventions: errors e(N) are expected to behave like C N^-p. Local orders between successive N are
 log(e_i/e_{i+1}) / log(N_{i+1}/N_i). The fitted order is the least-squares slope of -log e against
-log N over the points above the error floor, which is where the local orders have settled.
+log N, with its standard error, over at least three points in the asymptotic range and above the
+error floor; two points give only a 2-point estimate. Richardson limits are reported only in the
+asymptotic range (monotone errors, an order in the stated range).
 """
 from __future__ import annotations
 
@@ -34,36 +36,57 @@ def fit_order(N, e):
     return float(-slope)
 
 
-def observed_order(N, e, floor: float | None = None, floor_factor: float = 3.0,
-                   asymptotic_from: int | None = None) -> dict:
-    """Order over the points above floor_factor * floor, from N >= asymptotic_from when given.
+def fit_order_stderr(N, e):
+    """(order, standard error) of the least-squares slope of -log e vs log N over at least three
+    points; (None, None) with fewer."""
+    N = np.log(np.asarray(N, dtype=float))
+    y = np.log(np.asarray(e, dtype=float))
+    if len(N) < 3:
+        return None, None
+    slope, icpt = np.polyfit(N, y, 1)
+    res = y - (slope * N + icpt)
+    sxx = float(np.sum((N - N.mean()) ** 2))
+    se = math.sqrt(float(np.sum(res ** 2)) / (len(N) - 2) / sxx) if sxx > 0 else math.inf
+    return float(-slope), se
 
-    Returns {"order", "local", "range": [N_first, N_last] used, "at_floor": [N...]}.
+
+def observed_order(N, e, floor: float | None = None, floor_factor: float = 3.0,
+                   asymptotic_from: int | None = None, upto: int | None = None) -> dict:
+    """Order over the points above floor_factor * floor, for asymptotic_from <= N <= upto.
+
+    An order needs at least three such points (finite, positive); with two the slope is returned
+    as "estimate", a 2-point estimate that no check uses. Returns {"order", "stderr", "estimate",
+    "local", "range": [N_first, N_last] used, "points": [N used], "at_floor": [N...]}.
     """
     N = [int(n) for n in N]
     e = [float(x) for x in e]
-    use = []
-    at_floor = []
+    use, at_floor = [], []
     for n, x in zip(N, e):
+        if (asymptotic_from is not None and n < asymptotic_from) or (upto is not None and n > upto):
+            continue
         if floor is not None and x <= floor_factor * floor:
             at_floor.append(n)
             continue
-        if asymptotic_from is not None and n < asymptotic_from:
-            continue
-        use.append((n, x))
-    if len(use) < 2 and asymptotic_from is not None:
-        use = [(n, x) for n, x in zip(N, e) if n not in at_floor]
-    order = fit_order([u[0] for u in use], [u[1] for u in use]) if len(use) >= 2 else None
-    return {"order": order, "local": local_orders(N, e),
-            "range": [use[0][0], use[-1][0]] if use else None, "at_floor": at_floor}
+        if math.isfinite(x) and x > 0:
+            use.append((n, x))
+    order, se = fit_order_stderr([u[0] for u in use], [u[1] for u in use])
+    estimate = fit_order([u[0] for u in use], [u[1] for u in use]) if len(use) == 2 else None
+    return {"order": order, "stderr": se, "estimate": estimate,
+            "note": "2-point estimate (not used by checks)" if estimate is not None else None,
+            "local": local_orders(N, e), "range": [use[0][0], use[-1][0]] if use else None,
+            "points": [u[0] for u in use], "at_floor": at_floor}
 
 
-def richardson(N, Q) -> dict | None:
+RICHARDSON_RANGE = (0.5, 4.0)   # the order range when no check states one for the quantity
+
+
+def richardson(N, Q, errors=None, order_range=RICHARDSON_RANGE) -> dict | None:
     """Richardson extrapolation of a quantity Q(N) from the three finest N with a constant ratio.
 
-    p = log(|Q1 - Q2| / |Q2 - Q3|) / log r, Q_inf = Q3 + (Q3 - Q2) / (r^p - 1).
-    Returns None if fewer than three values or the ratios differ; {"order": p, "limit": Q_inf,
-    "from": [N1, N2, N3]} otherwise (order None when the differences do not shrink monotonically).
+    p = log(|Q1 - Q2| / |Q2 - Q3|) / log r, Q_inf = Q3 + (Q3 - Q2) / (r^p - 1), reported only when
+    the three finest errors (when given) shrink monotonically and p lies in order_range; otherwise
+    {"order": None, "limit": None, "note": why it is not in the asymptotic range}. None with fewer
+    than three values or unequal ratios.
     """
     if len(N) < 3:
         return None
@@ -72,9 +95,23 @@ def richardson(N, Q) -> dict | None:
     r = n2 / n1
     if abs(n3 / n2 - r) > 1e-9 * r or not all(map(math.isfinite, (q1, q2, q3))):
         return None
+    out = {"order": None, "limit": None, "from": [int(n1), int(n2), int(n3)],
+           "range": [float(order_range[0]), float(order_range[1])]}
+    if errors is not None:
+        e = [float(x) for x in errors[-3:]]
+        if not (all(math.isfinite(x) for x in e) and e[0] > e[1] > e[2]):
+            out["note"] = ("not in the asymptotic range: the three finest errors do not shrink monotonically "
+                           f"({', '.join(f'{x:.3g}' for x in e)})")
+            return out
     d1, d2 = q2 - q1, q3 - q2
     if d1 == 0 or d2 == 0 or d1 * d2 < 0 or abs(d2) >= abs(d1):
-        return {"order": None, "limit": None, "from": [int(n1), int(n2), int(n3)],
-                "note": "differences do not shrink monotonically: not in the asymptotic range"}
+        out["note"] = "not in the asymptotic range: the differences of Q do not shrink monotonically"
+        return out
     p = math.log(abs(d1) / abs(d2)) / math.log(r)
-    return {"order": p, "limit": q3 + d2 / (r ** p - 1.0), "from": [int(n1), int(n2), int(n3)]}
+    if not order_range[0] <= p <= order_range[1]:
+        out["note"] = (f"not in the asymptotic range: the three-point order {p:.2f} is outside "
+                       f"[{order_range[0]:g}, {order_range[1]:g}]")
+        out["three_point_order"] = p
+        return out
+    out.update({"order": p, "limit": q3 + d2 / (r ** p - 1.0), "note": None})
+    return out

@@ -40,13 +40,26 @@ def subsample(times, n_max=1500):
 
 
 def s0_error(traj, ref) -> float:
-    idx = subsample(traj.time)
-    t = np.asarray(traj.time)[idx]
-    t = t[t <= ref.t_final + 1e-9]
+    """max_t |s0_chain - s0_ref| / distance travelled by the reference, over the time both exist.
+
+    A stalled run (the chain's or the continuum's) stands still after its stall (Coulomb friction
+    holds it; the chain's drift after a stall is ~1e-9 m): its s0 is held at its last value up to
+    the other's end, so the error does not depend on when a run stops."""
+    t_c = np.asarray(traj.time, dtype=float)
+    s_c = np.asarray(traj.s0, dtype=float)
+    T = float(ref.t_final)
+    if traj.status == "stalled" and t_c[-1] < T:
+        extra = np.linspace(t_c[-1], T, 200)[1:]
+        t_c, s_c = np.concatenate([t_c, extra]), np.concatenate([s_c, np.full(extra.size, s_c[-1])])
+    if getattr(ref, "status", "") == "stalled" and t_c[-1] > T:
+        T = float(t_c[-1])
+    idx = subsample(t_c)
+    t = t_c[idx]
+    t = t[t <= T + 1e-9]
     idx = idx[: len(t)]
-    s_ref, _ = _interp_ref_s0(ref, t)
+    s_ref, _ = _interp_ref_s0(ref, np.minimum(t, ref.t_final))
     dist = max(float(np.max(np.abs(s_ref - s_ref[0]))), 1e-300)
-    return float(np.max(np.abs(np.asarray(traj.s0)[idx] - s_ref)) / dist)
+    return float(np.max(np.abs(s_c[idx] - s_ref)) / dist)
 
 
 def exit_speed(traj, target: float) -> float:

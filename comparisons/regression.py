@@ -50,9 +50,10 @@ def values_of(summaries: dict) -> dict:
     vals = {}
     for key, s in summaries.items():
         for lay, d in s["layouts"].items():
-            for name, errs in d["errors"].items():
-                for N, v in zip(d["links"], errs):
-                    vals[f"{key}/{lay}/N={N}/{name}"] = v
+            for group in ("errors", "diagnostics", "references", "quantities"):
+                for name, errs in (d.get(group) or {}).items():
+                    for N, v in zip(d["links"], errs):
+                        vals[f"{key}/{lay}/N={N}/{name}"] = v
             for N, st in zip(d["links"], d["status"]):
                 vals[f"{key}/{lay}/N={N}/status"] = st
     return vals

@@ -1,12 +1,40 @@
 """`activerod validate`: run every study, check every requirement, write the report.
 
-Outputs in DIR: report.html (self-contained, figures embedded), metrics.json (schema below) and the
-figures as PNG files. metrics.json schema (version 1):
+Outputs in DIR: report.html (self-contained, figures embedded), metrics.json and the figures as PNG
+files. metrics.json schema (version 1):
   {"schema": 1, "tier", "generated", "wall_time", "cpu_by_engine": {engine: s}, "versions", "machine",
-   "passed", "failures": [text], "findings": [text],
-   "cases": {name: {"title", "kind", "figure", "requirement", "params",
-                    "continuum": {"residuals": {...}, "checks": [{"text", "passed", "detail"}], "passed"},
-                    "studies": {engine: <converge summary, see comparisons.study.summarise>}}}}
+   "overall": {"status": STATUS, "counts": {"pass": n, "partial": n, "not-checked": n, "fail": n}},
+   "passed": bool (no requirement failed and no run failed), "failures": [text], "findings": [text],
+   "goals": [text], "glossary": {metric: {"name", "label", "definition", "units", "good", "group"}},
+   "cases": {name: {"title", "kind", "figure", "requirement" (the case's line, text), "params",
+                    "continuum": {"requirement": REQUIREMENT, "residuals": {name: value}, "figure",
+                                  "wall_time", "passed"},
+                    "studies": {engine: STUDY}}}}
+  STATUS is one of "pass" (every check ran and held), "partial" (some ran, all held, others could
+  not run at this tier or with these N), "not-checked" (none could run), "fail" (one ran and failed).
+  REQUIREMENT = {"statement": str, "status": STATUS, "finding": bool, "checks": [CHECK, ...]}
+  CHECK = {"statement": str, "ran": bool, "passed": bool or None (None when not run),
+           "value": number, str or None (the checked number: the worst value, the order, the ratio),
+           "detail": str, "needs": str or None (what it needs to run, e.g. "needs N = 64: the full tier"),
+           "layout": str or None, "kind": str (comparisons.requirements.CHECK_KINDS), "metric": str,
+           "finding": bool, "goal": bool, "text": the statement again (older readers)}
+  STUDY (also the output of `activerod converge --out`, comparisons.study.summarise):
+   {"case", "engine", "tier", "horizon", "finding", "params", "options", "versions",
+    "requirement": REQUIREMENT, "goals": [CHECK, ...] (met/missed, apart from the requirement),
+    "checks": requirement checks + goals (flat, older readers), "passed": bool,
+    "layouts": {layout: {"links": [N...], "status": [run status...], "messages", "failed": [N...],
+                         "errors": {metric: [value per N]} (chain against continuum: fitted, plotted),
+                         "diagnostics": {metric: [...]} (engine health: energy balance, joint gap),
+                         "references": {metric: [...]} (continuum values: v_ref, ref_*_stall_time),
+                         "quantities": {metric: [...]} (chain values: q_exit_speed, stall_time),
+                         "order": {error metric: {"order" (None below three N), "stderr", "estimate"
+                                   (a 2-point estimate, never used by a check), "note", "points",
+                                   "range", "local", "at_floor"}},
+                         "richardson": {quantity: {"order", "limit" (None when withheld), "from",
+                                        "range", "note" (why it is withheld)}},
+                         "floor": {metric: {...}}, "runs": [per-run metrics]}},
+    "links", "errors", "order", "floor", "richardson" (the first layout's, at top level)}
+  Metric names are those of the registry (comparisons.metric_registry; `activerod metrics`).
 """
 from __future__ import annotations
 
@@ -24,21 +52,10 @@ from .figures import continuum_figure, study_figures
 from .html import write_html
 from .cache import RunCache, artifact_key, run_key, versions
 from .cases import CASES, get_case
+from .checks import continuum_requirement
+from .requirements import overall, requirement, tag
 from .study import (DETERMINISTIC_FAILURES, floor_probe_specs, jsonable, make_executor, run_specs,
                     study_specs, summarise)
-
-# the continuum model's own requirements: residual name -> tolerance
-CONTINUUM_TOL = {
-    "s0_vs_analytic_over_L": 1e-5,
-    "exit_speed_vs_V": 1e-5,
-    "N_vs_closed_form": 1e-5,
-    "H_vs_closed_form": 1e-5,
-    "f_vs_closed_form": 1e-5,
-    "residual_L_rel": 1e-5,
-    "created_path_vs_sinusoid": 1e-5,
-}
-FREE_PATH_S0_TOL = 1e-6   # serpentine: s0 = V t to 1e-6 L
-
 
 def machine() -> dict:
     return {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
@@ -49,21 +66,10 @@ def continuum_check(case, out_dir: Path, tier: str):
     """Solve the continuum problem, check it against the closed forms, draw the paper's figure."""
     from .continuum_output import continuum_output
     out, sol, fields = continuum_output(case, None)
-    res = out["residuals"]
-    checks = []
-    expected_status = ("completed", "target")
-    checks.append({"text": "the direct solution covers the horizon", "passed": sol.status in expected_status,
-                   "detail": f"{sol.status}: {sol.message}"})
-    for name, tol in CONTINUUM_TOL.items():
-        v = res.get(name)
-        if v is None:
-            continue
-        if name == "s0_vs_analytic_over_L" and case.kind == "free-path":
-            tol = FREE_PATH_S0_TOL
-        checks.append({"text": f"{name} <= {tol:g}", "passed": bool(v <= tol), "detail": f"{v:.3e}"})
+    req = continuum_requirement(case, sol, out["residuals"])
     fig = continuum_figure(case, fields, out_dir)
-    return {"residuals": res, "checks": checks, "passed": all(c["passed"] for c in checks),
-            "figure": fig.name, "wall_time": out["wall_time"]}
+    return {"requirement": req, "residuals": out["residuals"], "checks": req["checks"],
+            "passed": req["status"] != "fail", "figure": fig.name, "wall_time": out["wall_time"]}
 
 
 def _bar(total, desc):
@@ -99,150 +105,226 @@ def postprocess(task: dict) -> dict:
     return {"doc": jsonable(doc), "files": files, "cpu": time.process_time() - t0}
 
 
-def validate(quick=False, out="report", jobs=2, cases=None, engines=None, scheduler=None, cache_dir=None,
-             no_cache=False) -> int:
-    t_start = time.perf_counter()
-    tier = "quick" if quick else "full"
-    out_dir = Path(out)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    names = cases or list(CASES)
-    selected = [get_case(n) for n in names]
-    from ..multibody.engine import engine_names
-    engines = engines or ["continuum", *engine_names()]
-    cache = RunCache(cache_dir, disabled=no_cache)
-    doc = {"schema": 1, "tier": tier, "generated": _dt.datetime.now().isoformat(timespec="seconds"),
-           "versions": versions(), "machine": machine(), "cases": {}, "failures": [], "findings": []}
-    # 1. every study's runs, all in one pool
-    plan = []
+def _plan(selected, engines, tier):
+    """(planned studies [(case, engine, specs)], studies with no runs at this tier [(case, engine)])."""
+    plan, idle = [], []
     for case in selected:
         for st in case.studies:
-            if st.engine in engines and st.links.get(tier):
-                plan.append((case, st.engine, study_specs(case, st.engine, tier)))
-    all_specs = [s for _, _, specs in plan for s in specs]
-    ex = make_executor(jobs, scheduler)
-    try:
-        all_results = run_specs(all_specs, cache, ex, progress=True, desc=f"validate ({tier})")
-        # the full tier probes each study's error floor at its finest N (dt/2; 10 c_lat for MuJoCo)
-        probes = {}
-        if tier == "full":
-            pos, pplan = 0, []
-            for case, engine, specs in plan:
-                res = all_results[pos: pos + len(specs)]
-                pos += len(specs)
-                pplan += [((case.name, engine), k, lay, p) for k, lay, p in floor_probe_specs(case, engine, specs, res)]
-            pres = run_specs([p for *_, p in pplan], cache, ex, progress=True, desc="floor probes")
-            for (key, k, lay, p), r in zip(pplan, pres):
-                probes.setdefault(key, []).append((k, lay, p, r))
-            all_specs_probes = [p for *_, p in pplan]
-            all_results_probes = pres
+            if st.engine in engines:
+                if st.links.get(tier):
+                    plan.append((case, st.engine, study_specs(case, st.engine, tier)))
+                else:
+                    idle.append((case, st.engine))
+    return plan, idle
+
+
+def _run_all(plan, tier, cache, ex):
+    """Every study's runs in one pool; the full tier also probes each study's error floor at its
+    finest N (dt/2; 10 c_lat for MuJoCo). Returns (results per study, probes per study, CPU by engine)."""
+    specs = [s for _, _, sp in plan for s in sp]
+    flat = run_specs(specs, cache, ex, progress=True, desc=f"validate ({tier})")
+    results, pos = [], 0
+    for _, _, sp in plan:
+        results.append(flat[pos: pos + len(sp)])
+        pos += len(sp)
+    probes, pspecs, pres = [[] for _ in plan], [], []
+    if tier == "full":
+        pplan = [(i, k, lay, p) for i, ((case, engine, sp), res) in enumerate(zip(plan, results))
+                 for k, lay, p in floor_probe_specs(case, engine, sp, res)]
+        pspecs = [p for *_, p in pplan]
+        pres = run_specs(pspecs, cache, ex, progress=True, desc="floor probes")
+        for (i, k, lay, p), r in zip(pplan, pres):
+            probes[i].append((k, lay, p, r))
+    cpu = {}
+    for s, r in zip(specs + pspecs, flat + pres):
+        if not r.get("cached"):
+            cpu[s["engine"]] = cpu.get(s["engine"], 0.0) + float(r.get("cpu") or 0.0)
+    return results, probes, cpu
+
+
+def _tasks(plan, results, probes, selected, engines, tier) -> list:
+    """Post-processing tasks (study tables and figures, continuum checks), each with the cache key
+    that lets a later validate reuse it when its inputs (runs, parameters, code) are unchanged."""
+    tasks = []
+    for (case, engine, specs), res, pr in zip(plan, results, probes):
+        reusable = all(r["status"] != "failed" or r.get("error_type") in DETERMINISTIC_FAILURES for r in res)
+        key = artifact_key("study", {"case": case.name, "engine": engine, "tier": tier,
+                                     "runs": [run_key(s) for s in specs],
+                                     "probes": [run_key(p) for _, _, p, _ in pr]})
+        tasks.append({"kind": "study", "case": case.name, "engine": engine, "tier": tier, "specs": specs,
+                      "results": res, "probes": pr, "key": key if reusable else None})
+    if "continuum" in engines:
+        for case in selected:
+            tasks.append({"kind": "continuum", "case": case.name, "tier": tier,
+                          "key": artifact_key("continuum", {"case": case.name, "params": case.resolved()})})
+    return tasks
+
+
+def _postprocess_all(tasks, cache, ex, cpu) -> list:
+    done, todo = [None] * len(tasks), []
+    for i, tk in enumerate(tasks):
+        hit = cache.get(tk["key"]) if tk["key"] else None
+        if hit is not None:
+            done[i] = hit
         else:
-            all_specs_probes, all_results_probes = [], []
-        cpu_by_engine = {}
-        for s, r in zip(all_specs + all_specs_probes, all_results + all_results_probes):
-            if not r.get("cached"):
-                cpu_by_engine[s["engine"]] = cpu_by_engine.get(s["engine"], 0.0) + float(r.get("cpu") or 0.0)
-        # 2. continuum checks, study tables and figures: independent tasks on the same executor,
-        #    each reused from the cache when its inputs (run keys, parameters, code) are unchanged
-        tasks, pos = [], 0
-        for case, engine, specs in plan:
-            res = all_results[pos: pos + len(specs)]
-            pos += len(specs)
-            reusable = all(r["status"] != "failed" or r.get("error_type") in DETERMINISTIC_FAILURES for r in res)
-            key = artifact_key("study", {"case": case.name, "engine": engine, "tier": tier,
-                                         "runs": [run_key(s) for s in specs]})
-            pr = probes.get((case.name, engine), [])
-            key = artifact_key("study", {"case": case.name, "engine": engine, "tier": tier,
-                                         "runs": [run_key(s) for s in specs],
-                                         "probes": [run_key(p) for _, _, p, _ in pr]})
-            tasks.append({"kind": "study", "case": case.name, "engine": engine, "tier": tier, "specs": specs,
-                          "results": res, "probes": pr, "key": key if reusable else None})
-        if "continuum" in engines:
-            for case in selected:
-                tasks.append({"kind": "continuum", "case": case.name, "tier": tier,
-                              "key": artifact_key("continuum", {"case": case.name, "params": case.resolved()})})
-        done, todo = {}, []
-        for i, tk in enumerate(tasks):
-            hit = cache.get(tk["key"]) if tk["key"] else None
-            if hit is not None:
-                done[i] = hit
-            else:
-                todo.append(i)
-        bar = _bar(len(todo), "figures and checks")
-        for tk, res in ex.map_unordered(_postprocess_safe, [tasks[i] for i in todo]):
-            i = next(j for j in todo if tasks[j] is tk)     # executors hand back the submitted item
-            done[i] = res
-            if tk["key"] and "error" not in res:
-                cache.put(tk["key"], res)
-            cpu_by_engine["report"] = cpu_by_engine.get("report", 0.0) + res.get("cpu", 0.0)
-            if bar is not None:
-                bar.set_postfix_str(f"{tk['case']} {tk.get('engine', 'continuum')}")
-                bar.update(1)
+            todo.append(i)
+    bar = _bar(len(todo), "figures and checks")
+    for tk, res in ex.map_unordered(_postprocess_safe, [tasks[i] for i in todo]):
+        i = next(j for j in todo if tasks[j] is tk)     # executors hand back the submitted item
+        done[i] = res
+        if tk["key"] and "error" not in res:
+            cache.put(tk["key"], res)
+        cpu["report"] = cpu.get("report", 0.0) + res.get("cpu", 0.0)
         if bar is not None:
-            bar.close()
-    finally:
-        ex.close()
+            bar.set_postfix_str(f"{tk['case']} {tk.get('engine', 'continuum')}")
+            bar.update(1)
+    if bar is not None:
+        bar.close()
+    return done
+
+
+def _failed_post(statement, error) -> dict:
+    chk = {"statement": "post-processing", "text": "post-processing", "ran": True, "passed": False,
+           "value": None, "detail": error, "needs": None, "layout": None, "kind": "runs", "metric": "-",
+           "finding": False, "goal": False}
+    return requirement(statement, [chk])
+
+
+def _study_doc(tk, res) -> dict:
+    if "error" not in res:
+        return res["doc"]
+    st = get_case(tk["case"]).study(tk["engine"])
+    req = _failed_post(st.requirement, res["error"])
+    return {"case": tk["case"], "engine": tk["engine"], "tier": tk["tier"], "requirement": req, "goals": [],
+            "finding": st.finding, "passed": False, "layouts": {}, "checks": req["checks"],
+            "horizon": tk["specs"][0]["t_end"], "options": {}}
+
+
+def _continuum_doc(tk, res) -> dict:
+    if "error" not in res:
+        return res["doc"]
+    req = _failed_post(get_case(tk["case"]).requirement, res["error"])
+    return {"requirement": req, "residuals": {}, "passed": False, "figure": None, "checks": req["checks"]}
+
+
+def _line(c) -> str:
+    where = f" ({c['layout']})" if c.get("layout") else ""
+    return f"[{tag(c)}] {c['statement']}{where}: " + (c["detail"] if c["ran"] else c["needs"] or "")
+
+
+def _collect(doc, name, label, part):
+    """Failures, findings and goals of one requirement (continuum or a study) into the document."""
+    req = part["requirement"]
+    for c in req["checks"]:
+        if c.get("finding"):
+            doc["findings"].append(f"{name} [{label}, {c['layout']}]: {c['statement']}: "
+                                   + (f"{c['detail']} -> {'holds' if c['passed'] else 'NOT reproduced'}"
+                                      if c["ran"] else f"not run ({c['needs']})"))
+        if c["ran"] and not c["passed"]:
+            doc["failures"].append(f"{name} [{label}]: {c['statement']}" +
+                                   (f" ({c['layout']})" if c.get("layout") else "") + f": {c['detail']}")
+    for c in part.get("goals", []):
+        doc["goals"].append(f"{name} [{label}, {c['layout']}]: {c['statement']}: " +
+                            (f"{c['detail']} -> {'met' if c['passed'] else 'missed'}" if c["ran"]
+                             else f"not run ({c['needs']})"))
+
+
+def _assemble(doc, selected, tasks, done, idle, out_dir):
     per_case = {c.name: {} for c in selected}
     continuum_docs = {}
-    for i, tk in enumerate(tasks):
-        res = done[i]
+    for tk, res in zip(tasks, done):
         for name, data in res.get("files", {}).items():
             (out_dir / name).write_bytes(base64.b64decode(data))
         if tk["kind"] == "study":
-            per_case[tk["case"]][tk["engine"]] = res["doc"] if "error" not in res else {
-                "requirement": get_case(tk["case"]).study(tk["engine"]).requirement, "finding": False,
-                "passed": False, "layouts": {}, "checks": [{"text": "post-processing", "passed": False,
-                                                           "layout": "-", "detail": res["error"]}],
-                "horizon": tk["specs"][0]["t_end"], "options": {}}
+            per_case[tk["case"]][tk["engine"]] = _study_doc(tk, res)
         else:
-            continuum_docs[tk["case"]] = res["doc"] if "error" not in res else {
-                "residuals": {}, "passed": False, "figure": None,
-                "checks": [{"text": "continuum solve", "passed": False, "detail": res["error"]}]}
+            continuum_docs[tk["case"]] = _continuum_doc(tk, res)
+    for case, engine in idle:       # no runs at this tier: every check listed with what it needs
+        per_case[case.name][engine] = jsonable(summarise(case, engine, doc["tier"], [], []))
+    statuses = []
     for case in selected:
         entry = {"title": case.title, "kind": case.kind, "figure": case.figure, "requirement": case.requirement,
                  "params": dict(case.params), "studies": per_case[case.name]}
         if case.name in continuum_docs:
             entry["continuum"] = continuum_docs[case.name]
-            if not entry["continuum"]["passed"]:
-                bad = [c["text"] + " (" + c["detail"] + ")" for c in entry["continuum"]["checks"] if not c["passed"]]
-                doc["failures"].append(f"{case.name} continuum: " + "; ".join(bad))
+            _collect(doc, case.name, "continuum", entry["continuum"])
+            statuses.append(entry["continuum"]["requirement"]["status"])
         for eng, s in per_case[case.name].items():
-            for c in s["checks"]:
-                if c.get("finding"):
-                    doc["findings"].append(f"{case.name} [{eng}, {c['layout']}]: {c['text']}: {c['detail']} -> "
-                                           f"{'holds' if c['passed'] else 'NOT reproduced'}")
-            for c in s["checks"]:
-                if c.get("goal"):
-                    doc.setdefault("goals", []).append(f"{case.name} [{eng}, {c['layout']}]: {c['text']}: "
-                                                       f"{c['detail']} -> {'met' if c['passed'] else 'missed'}")
-            if not s["passed"]:
-                bad = [f"{c['text']} ({c['layout']}: {c['detail']})" for c in s["checks"]
-                       if not c["passed"] and not c.get("goal")]
-                for lay, d in s["layouts"].items():
-                    bad += [f"run failed: {lay} N={n}: {m}" for n, m, st in zip(d["links"], d["messages"], d["status"])
-                            if st == "failed"]
-                doc["failures"].append(f"{case.name} [{eng}]: " + "; ".join(bad))
+            _collect(doc, case.name, eng, s)
+            statuses.append(s["requirement"]["status"])
+            for lay, d in s["layouts"].items():
+                doc["failures"] += [f"{case.name} [{eng}]: run failed: {lay} N={n}: {m}"
+                                    for n, m, st in zip(d["links"], d["messages"], d["status"]) if st == "failed"]
         doc["cases"][case.name] = entry
-    doc["cpu_by_engine"] = cpu_by_engine
+    doc["overall"] = overall(statuses)
     doc["passed"] = not doc["failures"]
+
+
+def _glossary(doc) -> dict:
+    from .metric_registry import glossary
+    shown = set()
+    for c in doc["cases"].values():
+        for s in c["studies"].values():
+            for d in s["layouts"].values():
+                for g in ("errors", "diagnostics", "references", "quantities"):
+                    shown.update(d.get(g, {}))
+    return glossary(shown)
+
+
+def print_report_summary(doc, file=sys.stdout):
+    """The console summary: each requirement's status and its checks, then findings, goals, failures."""
+    for name, c in doc["cases"].items():
+        parts = [("continuum", c["continuum"])] if c.get("continuum") else []
+        parts += list(c["studies"].items())
+        print(f"  {name}", file=file)
+        for label, part in parts:
+            req = part["requirement"]
+            ran = sum(ch["ran"] for ch in req["checks"])
+            print(f"    {label:10s} {req['status'].upper():12s} ({ran} of {len(req['checks'])} checks ran)"
+                  + ("  [finding]" if req.get("finding") else ""), file=file)
+            for ch in req["checks"]:
+                if label != "continuum" or not ch["passed"]:
+                    print(f"      {_line(ch)}", file=file)
+    for key, title in (("findings", "finding"), ("goals", "goal"), ("failures", "FAILED")):
+        for f in doc.get(key, []):
+            print(f"  {title}: {f}", file=file)
+    o = doc["overall"]
+    print(f"Overall: {o['status'].upper()} (" + ", ".join(f"{k} {v}" for k, v in o["counts"].items()) +
+          " requirements)", file=file)
+
+
+def validate(quick=False, out="report", jobs=2, cases=None, engines=None, scheduler=None, cache_dir=None,
+             no_cache=False, single_file=False) -> int:
+    """Run the tier's studies and continuum checks, write DIR/metrics.json, report.html (figures
+    beside it, or embedded with single_file) and the figures, print the summary; 0 when no
+    requirement fails and no run fails, 1 otherwise."""
+    from ..multibody.engine import engine_names
+    t_start = time.perf_counter()
+    tier = "quick" if quick else "full"
+    out_dir = Path(out)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    selected = [get_case(n) for n in (cases or list(CASES))]
+    engines = engines or ["continuum", *engine_names()]
+    cache = RunCache(cache_dir, disabled=no_cache)
+    doc = {"schema": 1, "tier": tier, "generated": _dt.datetime.now().isoformat(timespec="seconds"),
+           "versions": versions(), "machine": machine(), "cases": {}, "failures": [], "findings": [], "goals": []}
+    plan, idle = _plan(selected, engines, tier)
+    ex = make_executor(jobs, scheduler)
+    try:
+        results, probes, cpu = _run_all(plan, tier, cache, ex)
+        tasks = _tasks(plan, results, probes, selected, engines, tier)
+        done = _postprocess_all(tasks, cache, ex, cpu)
+    finally:
+        ex.close()
+    _assemble(doc, selected, tasks, done, idle, out_dir)
+    doc["glossary"] = _glossary(doc)
+    doc["cpu_by_engine"] = cpu
     doc["wall_time"] = time.perf_counter() - t_start
     with open(out_dir / "metrics.json", "w") as fh:
         json.dump(jsonable(doc), fh, indent=1)
-    page = write_html(doc, out_dir)
+    page = write_html(jsonable(doc), out_dir, single_file=single_file)
     print(f"wrote {page}, {out_dir / 'metrics.json'} and {len(list(out_dir.glob('*.png')))} figures")
-    for name, c in doc["cases"].items():
-        parts = []
-        if c.get("continuum"):
-            parts.append("continuum " + ("PASS" if c["continuum"]["passed"] else "FAIL"))
-        for eng, s in c["studies"].items():
-            parts.append(f"{eng} " + (("finding holds" if s["passed"] else "finding NOT reproduced") if s["finding"]
-                                      else ("PASS" if s["passed"] else "FAIL")))
-        print(f"  {name:20s} " + ", ".join(parts))
-    for f in doc["findings"]:
-        print(f"  finding: {f}")
-    for f in doc.get("goals", []):
-        print(f"  goal: {f}")
-    for f in doc["failures"]:
-        print(f"  FAILED: {f}")
+    print_report_summary(doc)
     print(f"wall time {doc['wall_time']:.1f} s; CPU by engine (new runs): " +
-          ", ".join(f"{k} {v:.1f} s" for k, v in cpu_by_engine.items()))
+          ", ".join(f"{k} {v:.1f} s" for k, v in cpu.items()))
     return 0 if doc["passed"] else 1

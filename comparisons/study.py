@@ -19,12 +19,11 @@ from .cache import RunCache, run_key, versions
 from .executors import SerialExecutor, make_executor  # noqa: F401 (re-exported)
 from .cases import Case, get_case
 from .convergence import observed_order, richardson
+from .requirements import requirement
 from .reference import solve_continuum
 
 RECORD_POINTS = 1000   # time-series samples kept per run
 DETERMINISTIC_FAILURES = ("SimulationError", "ParameterError", "SolverError")
-# metrics also computed against a study's extra continuum references (suffix _label)
-REFERENCE_METRICS = ("s0", "head_path", "shape", "force_weak", "force_window", "force_strong")
 
 
 # ---- one run ----------------------------------------------------------------------------------
@@ -156,9 +155,46 @@ def reference(case: Case, overrides: dict | None, t_end: float):
 
 
 # ---- metrics of one run ---------------------------------------------------------------------------
+class RunData:
+    """What a metric function sees of one finished run: the trajectory, its chain, snapshots, the
+    engine's diagnostics, and the continuum fields at the snapshot times (per reference, cached)."""
+
+    def __init__(self, case, spec, traj, diag):
+        from ..multibody.chain import build_chain
+        self.traj, self.diag, self.spec, self.params = traj, diag, spec, spec["params"]
+        self.rod = case.problem(spec["overrides"], t_end=spec["t_end"]).rod
+        self.chain = build_chain(self.rod, spec["links"], spec["layout"])
+        self.snaps = list(traj.snapshots)
+        self.force_snaps = [s for s in self.snaps if s.t > 0] or self.snaps
+        self._fields = {}
+
+    def fields(self, ref) -> dict:
+        """{t: Fields} of a reference at the snapshot times."""
+        if id(ref) not in self._fields:
+            self._fields[id(ref)] = (ref, {s.t: ref.fields(min(s.t, ref.t_final)) for s in self.snaps})
+        return self._fields[id(ref)][1]
+
+
+def _metric_plan(study) -> list:
+    """(registry name, base metric, reference suffix) of every metric a study computes."""
+    from .metric_registry import METRICS, REFERENCES
+    plan = []
+    listed = set(study.metrics)
+    for base in METRICS.values():
+        variant = any(base.name.endswith("_" + lab) or base.name == f"ref_{lab}_stall_time" for lab in REFERENCES)
+        if not variant and (base.name in listed or base.companion_of in listed):
+            plan.append((base.name, base, ""))
+            if base.per_reference:
+                for lab in study.continuum:
+                    name = f"ref_{lab}_stall_time" if base.name == "ref_stall_time" else f"{base.name}_{lab}"
+                    plan.append((name, METRICS[name], "_" + lab))
+    return plan
+
+
 def run_metrics(case: Case, spec: dict, result: dict) -> dict:
-    """Every metric the case's study names, for one finished run (NaN where not computable)."""
-    from ..multibody.chain import build_chain
+    """Every metric the case's study names (with its companions and reference variants), for one
+    finished run, by registry name; NaN with the reason in metric_errors[name] where not computable."""
+    from ..multibody.engine import get_engine
     from ..multibody.record import Trajectory
 
     study = case.study(spec["engine"], default=True)
@@ -167,87 +203,25 @@ def run_metrics(case: Case, spec: dict, result: dict) -> dict:
     if result.get("trajectory") is None:
         return out
     traj = Trajectory.from_dict(result["trajectory"])
-    from ..multibody.engine import get_engine
-    diag = get_engine(spec["engine"]).diagnostics(traj)
     out["dt"] = traj.dt
     out["t_last"] = float(traj.time[-1]) if len(traj.time) else float("nan")
     if len(traj.time) < 2:
         return out
-    problem = case.problem(spec["overrides"], t_end=spec["t_end"])
-    rod = problem.rod
-    chain = build_chain(rod, spec["links"], spec["layout"])
-    ref = reference(case, spec["overrides"], spec["t_end"])
-    p = spec["params"]
-    snaps = list(traj.snapshots)
-    force_snaps = [s for s in snaps if s.t > 0] or snaps
-    fields = {s.t: ref.fields(min(s.t, ref.t_final)) for s in snaps}
-
-    def safe(fn):
-        try:
-            return float(fn())
-        except Exception as exc:  # a metric that cannot be computed is NaN, with the reason kept
-            out.setdefault("metric_errors", {})[fn.__name__ if hasattr(fn, "__name__") else "metric"] = str(exc)
-            return float("nan")
-
-    refs = {"": ref}
+    run = RunData(case, spec, traj, get_engine(spec["engine"]).diagnostics(traj))
+    refs = {"": reference(case, spec["overrides"], spec["t_end"])}
     for label, ov in study.continuum.items():
-        ov2 = dict(spec["overrides"])
-        ov2.update(ov)
-        refs["_" + label] = reference(case, ov2, spec["t_end"])
-    for suffix, r in refs.items():
-        if suffix:
-            out[f"ref{suffix}_status"] = r.status
-            out[f"ref{suffix}_t_final"] = r.t_final
-        flds = fields if not suffix else {s.t: r.fields(min(s.t, r.t_final)) for s in snaps}
-        for name in study.metrics:
-            if suffix and name not in REFERENCE_METRICS:
-                continue
-            key = name + suffix
-            if name == "s0":
-                out[key] = safe(lambda: M.s0_error(traj, r))
-            elif name == "head_path" and traj.head is not None:
-                def head(r=r):
-                    cp = r.created_path
-                    xi = np.linspace(cp.xi_min, cp.xi_max, 4000)
-                    return M.head_path_error(traj.head, cp.point(xi), rod.L)
-                out[key] = safe(head)
-            elif name == "shape":
-                out[key] = safe(lambda: M.shape_error(snaps, flds, chain.node_s, rod.L))
-            elif name == "force_weak":
-                out[key] = safe(lambda: max(M.force_weak_error(s, chain.link_lengths, flds[s.t], rod.L)
-                                            for s in force_snaps))
-                out["force_weak_no_end_loads" + suffix] = safe(lambda: max(
-                    M.force_weak_error(s, chain.link_lengths, flds[s.t], rod.L, with_end_loads=False)
-                    for s in force_snaps))
-            elif name == "force_window":
-                out[key] = safe(lambda: max(M.force_window_error(s, chain.link_lengths, flds[s.t], rod.L)
-                                            for s in force_snaps))
-            elif name == "force_strong":
-                out[key] = safe(lambda: max(M.force_strong_error(s, flds[s.t]) for s in force_snaps))
-            elif name == "zigzag":
-                out[key] = safe(lambda: max(M.zigzag(s, flds[s.t]) for s in force_snaps))
-    for name in study.metrics:
-        if name == "s0":
-            out["q_s0_end"] = float(traj.s0[-1])
-        elif name == "exit_speed":
-            v_ref = ref.state(ref.t_final)[1]
-            out["q_exit_speed"] = safe(lambda: M.exit_speed(traj, p["xi2"]))
-            out["exit_speed"] = abs(out["q_exit_speed"] - v_ref) / abs(v_ref)
-            out["v_ref"] = v_ref
-        elif name == "energy_balance":
-            out["energy_balance"] = diag.energy_balance
-        elif name == "stall_time":
-            st = M.stall_time(traj)
-            out["stalled"] = st is not None
-            out["stall_time"] = float("nan") if st is None else st
-            slow = diag.stall_time
-            if st is not None and slow is not None:
-                # with regularised friction a stuck chain creeps: s0' first falls below the
-                # regularisation speed, then reaches 0 later; the first instant is the stall
-                out["stall_time"] = float(slow)
-            for suffix, r in refs.items():
-                if r.status == "stalled":
-                    out[f"ref{suffix}_stall_time"] = r.t_final
+        refs["_" + label] = reference(case, {**spec["overrides"], **ov}, spec["t_end"])
+        out[f"ref_{label}_status"] = refs["_" + label].status
+        out[f"ref_{label}_t_final"] = refs["_" + label].t_final
+    out["stalled"] = traj.status == "stalled"
+    for name, metric, suffix in _metric_plan(study):
+        try:
+            v = metric.fn(run, refs[suffix])
+        except Exception as exc:  # a metric that cannot be computed is NaN, with the reason kept
+            out.setdefault("metric_errors", {})[name] = f"{type(exc).__name__}: {exc}"
+            v = float("nan")
+        if v is not None:
+            out[name] = float(v)
     return out
 
 
@@ -267,55 +241,83 @@ def _nan_to_none(x):
     return x
 
 
+def _layout_tables(case, study, tier, specs, results, floors) -> dict:
+    """Per layout: N, runs, and the values by registry group (errors, diagnostics, references,
+    quantities), the floors, the orders of the errors and the Richardson limits."""
+    from .metric_registry import group_of
+    by_layout: dict[str, dict] = {}
+    for spec, res in zip(specs, results):
+        d = by_layout.setdefault(spec["layout"], {"links": [], "runs": []})
+        d["links"].append(spec["links"])
+        d["runs"].append(run_metrics(case, spec, res))
+    names = [n for n, _, _ in _metric_plan(study)]
+    groups = {"error": "errors", "diagnostic": "diagnostics", "reference": "references", "quantity": "quantities"}
+    for lay, d in by_layout.items():
+        N = d["links"]
+        for g in groups.values():
+            d[g] = {}
+        for name in names:
+            vals = [r.get(name) for r in d["runs"]]
+            if all(v is None for v in vals):
+                continue
+            d[groups[group_of(name)]][name] = [float("nan") if v is None else float(v) for v in vals]
+        d["floor"] = _floors(d, floors.get(lay, {}))
+        d["order"] = {name: observed_order(N, e, floor=d["floor"].get(name, {}).get("value"),
+                                           asymptotic_from=study.asymptotic_from.get(tier))
+                      for name, e in d["errors"].items()}
+        d["richardson"] = _richardson(study, tier, lay, d)
+        d["status"] = [r["status"] for r in d["runs"]]
+        d["messages"] = [r["message"] for r in d["runs"]]
+        d["failed"] = [n for n, r in zip(N, d["runs"]) if r["status"] == "failed"]
+    return by_layout
+
+
+RICHARDSON_QUANTITIES = {"q_exit_speed": "exit_speed", "q_s0_end": "s0"}   # quantity -> its error
+
+
+def _richardson(study, tier, lay, d) -> dict:
+    """Richardson limits of the quantities, withheld (with the reason) outside the asymptotic range:
+    the order must lie in the range of an order check on the quantity's error (the default range
+    when none states one) and the three finest errors must shrink monotonically."""
+    from .convergence import RICHARDSON_RANGE
+    out = {}
+    for q, err in RICHARDSON_QUANTITIES.items():
+        vals = d["quantities"].get(q)
+        if vals is None or len(vals) < 3 or not all(math.isfinite(v) for v in vals):
+            continue
+        rngs = [(c.value, c.upper) for c in study.requirement_checks()
+                if c.kind == "order" and c.metric == err and c.layout in (None, lay)]
+        rng = (min(r[0] for r in rngs), max(r[1] for r in rngs)) if rngs else RICHARDSON_RANGE
+        out[q[2:]] = richardson(d["links"], vals, errors=d["errors"].get(err), order_range=rng)
+    return out
+
+
+def _values(d) -> dict:
+    return {**d.get("errors", {}), **d.get("diagnostics", {}), **d.get("references", {}), **d.get("quantities", {})}
+
+
 def summarise(case: Case, engine: str, tier: str, specs: list, results: list, probes=None) -> dict:
-    """Errors per layout and N, observed orders, Richardson limits, floors and the checks.
+    """Errors per layout and N, observed orders, Richardson limits, floors, the requirement (its
+    checks at this tier) and the goals; schema in comparisons/report.py.
 
     probes: [(kind, layout, spec, result)] of the floor probes (see floor_probe_specs)."""
     study = case.study(engine, default=True)
-    by_layout: dict[str, dict] = {}
-    for spec, res in zip(specs, results):
-        m = run_metrics(case, spec, res)
-        d = by_layout.setdefault(spec["layout"], {"links": [], "runs": []})
-        d["links"].append(spec["links"])
-        d["runs"].append(m)
-    metric_names = list(study.metrics)
-    extra = ["force_weak_no_end_loads"]
-    for label in study.continuum:
-        extra += [f"{m}_{label}" for m in study.metrics if m in REFERENCE_METRICS]
-        extra += [f"force_weak_no_end_loads_{label}", f"ref_{label}_stall_time"]
     floors = {}
     for kind, lay, spec, res in probes or ():
         m = run_metrics(case, spec, res)
         floors.setdefault(lay, {})[kind] = {"links": spec["links"], "dt": m.get("dt"),
                                             "options": spec["options"], "status": m["status"], "metrics": m}
-    for lay, d in by_layout.items():
-        N = d["links"]
-        d["errors"] = {}
-        for name in metric_names + extra:
-            vals = [r.get(name) for r in d["runs"]]
-            if all(v is None for v in vals):
-                continue
-            d["errors"][name] = [float("nan") if v is None else float(v) for v in vals]
-        d["floor"] = _floors(d, floors.get(lay, {}))
-        d["order"] = {name: observed_order(N, e, floor=d["floor"].get(name, {}).get("value"),
-                                           asymptotic_from=study.asymptotic_from.get(tier))
-                      for name, e in d["errors"].items()
-                      if name not in ("stall_time", "energy_balance") and not name.startswith("ref_")}
-        d["richardson"] = {}
-        for q in ("q_exit_speed", "q_s0_end"):
-            vals = [r.get(q) for r in d["runs"]]
-            if all(v is not None and math.isfinite(v) for v in vals) and len(vals) >= 3:
-                d["richardson"][q[2:]] = richardson(N, vals)
-        d["status"] = [r["status"] for r in d["runs"]]
-        d["messages"] = [r["message"] for r in d["runs"]]
-        d["failed"] = [n for n, r in zip(N, d["runs"]) if r["status"] == "failed"]
-    summary = {"case": case.name, "engine": engine, "tier": tier, "requirement": study.requirement,
-               "finding": study.finding, "params": specs[0]["params"] if specs else {},
-               "options": specs[0]["options"] if specs else {},
-               "horizon": specs[0]["t_end"] if specs else None, "layouts": by_layout,
-               "versions": versions()}
-    summary["checks"] = evaluate_checks(study, tier, by_layout)
-    summary["passed"] = all(c["passed"] for c in summary["checks"] if not c.get("goal")) and not any(
+    by_layout = _layout_tables(case, study, tier, specs, results, floors)
+    horizon = specs[0]["t_end"] if specs else tier_horizons(case, study).get(tier)
+    summary = {"case": case.name, "engine": engine, "tier": tier, "finding": study.finding,
+               "params": specs[0]["params"] if specs else dict(case.params),
+               "options": specs[0]["options"] if specs else dict(study.options),
+               "horizon": horizon, "layouts": by_layout, "versions": versions()}
+    checks, goals = evaluate_checks(study, tier, by_layout, horizon, case)
+    summary["requirement"] = requirement(study.requirement, checks, study.finding)
+    summary["goals"] = goals
+    summary["checks"] = checks + goals        # flat list, as older readers of the document expect
+    summary["passed"] = summary["requirement"]["status"] != "fail" and not any(
         d["failed"] for d in by_layout.values())
     first = next(iter(by_layout.values()), None)
     if first is not None:   # the first layout's numbers at top level, as the converge JSON promises
@@ -339,8 +341,6 @@ def _floors(d, probes) -> dict:
         return out
     base = d["runs"][-1]
     for name, e in d["errors"].items():
-        if name in ("stall_time", "energy_balance") or name.startswith("ref_"):
-            continue
         parts = {}
         for kind, pr in probes.items():
             v = pr["metrics"].get(name)
@@ -379,73 +379,24 @@ def floor_probe_specs(case: Case, engine: str, specs: list, results: list) -> li
     return out
 
 
-def evaluate_checks(study, tier, by_layout) -> list:
-    out = []
-    checks = study.checks.get(tier, ())
-    for chk in checks:
-        lays = [chk.layout] if chk.layout else list(by_layout)
-        for lay in lays:
-            d = by_layout.get(lay)
-            if d is None:
-                continue
-            N = d["links"]
-            e = d["errors"].get(chk.metric)
-            res = {"text": chk.text or f"{chk.kind} {chk.metric}", "layout": lay, "metric": chk.metric,
-                   "kind": chk.kind, "finding": chk.finding, "goal": chk.goal}
-            if chk.kind == "stall":
-                sel = [i for i, n in enumerate(N) if not chk.at or n in chk.at]
-                st = [d["runs"][i].get("stalled", False) for i in sel]
-                res["passed"] = bool(st) and all(st)
-                res["detail"] = "stall times " + ", ".join(
-                    f"N={n}: {r.get('stall_time', float('nan')):.3g} s" for n, r in zip(N, d["runs"]))
-            elif chk.kind == "no_stall":
-                st = [r.get("stalled", False) for r in d["runs"]]
-                res["passed"] = not any(st)
-                res["detail"] = f"stalled: {[n for n, s in zip(N, st) if s]}"
-            elif e is None:
-                res["passed"] = False
-                res["detail"] = f"metric {chk.metric} was not computed"
-            elif chk.kind in ("max", "min"):
-                sel = [i for i, n in enumerate(N) if (n in chk.at if chk.at else n == max(N))]
-                if not sel:
-                    res["passed"] = False
-                    res["detail"] = f"no run at N in {chk.at}"
-                else:
-                    vals = [e[i] for i in sel]
-                    ok = all(math.isfinite(v) and (v <= chk.value if chk.kind == "max" else v >= chk.value)
-                             for v in vals)
-                    res["passed"] = ok
-                    res["detail"] = ", ".join(f"N={N[i]}: {e[i]:.3g}" for i in sel) + \
-                        f" ({'<=' if chk.kind == 'max' else '>='} {chk.value:g})"
-            elif chk.kind == "order":
-                p = d["order"].get(chk.metric, {}).get("order")
-                res["passed"] = p is not None and chk.value <= p <= chk.upper
-                res["detail"] = f"order {p:.2f}" if p is not None else "order not computable"
-                res["detail"] += f" (required [{chk.value:g}, {chk.upper:g}])"
-            elif chk.kind == "below":
-                other = d["errors"].get(chk.other)
-                i = len(N) - 1
-                ok = other is not None and math.isfinite(e[i]) and math.isfinite(other[i]) and e[i] < other[i]
-                res["passed"] = bool(ok)
-                res["detail"] = (f"N={N[i]}: {chk.metric} {e[i]:.3g} vs {chk.other} "
-                                 f"{other[i] if other is not None else float('nan'):.3g}")
-            elif chk.kind == "near":
-                other = d["errors"].get(chk.other)
-                i = len(N) - 1
-                ok = other is not None and math.isfinite(e[i]) and abs(e[i] - other[i]) <= chk.value
-                res["passed"] = bool(ok)
-                res["detail"] = (f"N={N[i]}: {chk.metric} {e[i]:.3g} vs {chk.other} "
-                                 f"{other[i] if other is not None else float('nan'):.3g} (within {chk.value:g})")
-            elif chk.kind == "shrinks":
-                ok = len(e) >= 2 and math.isfinite(e[0]) and math.isfinite(e[-1]) and e[-1] * chk.value <= e[0] \
-                    and e[-1] < e[0]
-                res["passed"] = bool(ok)
-                res["detail"] = " -> ".join(f"{v:.3g}" for v in e) + f" (N = {N[0]} .. {N[-1]})"
-            else:
-                res["passed"] = False
-                res["detail"] = f"unknown check kind {chk.kind!r}"
-            out.append(res)
-    return out
+def tier_horizons(case: Case, study) -> dict:
+    """{tier: t_end} of a study's runs at each tier."""
+    from .requirements import TIERS
+    t_end = case.resolved()["t_end"]
+    return {t: float(study.horizon.get(t, t_end)) for t in TIERS}
+
+
+def evaluate_checks(study, tier, by_layout, horizon=None, case=None) -> tuple:
+    """(requirement checks, goals) at this tier: one check dict per check and layout; a check that
+    the tier, horizon or N list cannot run is listed as not run with what it needs."""
+    from .requirements import RUNS_CHECK_TEXT, Check, LayoutData, evaluate
+    views = {lay: LayoutData(d["links"], _values(d), d["runs"], d.get("floor", {})) for lay, d in by_layout.items()}
+    horizons = tier_horizons(case, study) if case is not None else dict(study.horizon)
+    runs = Check("s0", "runs", text=RUNS_CHECK_TEXT)
+    checks, goals = [], []
+    for chk in (runs, *study.all_checks()):
+        (goals if chk.goal else checks).extend(evaluate(chk, study, tier, views, horizon, horizons))
+    return checks, goals
 
 
 def run_study(case: Case | str, engine: str, tier: str = "quick", links=None, layouts=None, dt=None,

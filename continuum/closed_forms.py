@@ -284,33 +284,3 @@ _FIELDS = {
     "bend": {"H": H_bend, "N": N_bend, "f": f_bend},
     "act": {"H": H_act, "N": N_act, "f": f_act},
 }
-
-
-def fields_for_case(case_name: str, p: dict):
-    """Closed-form fields of a named case as ref(name, s, t) -> array (name in 'H', 'N', 'f'), with
-    the rhoA V^2 terms; None when the case has none.
-
-    p holds the case's parameters: L, EJ, rhoA, gamma (rhoJ must be 0) and K, V, s_in (spiral-alpha1,
-    spiral-alpha2) or zeta, n, V (sinusoid-bend, sinusoid-act; serpentine* cases, whose fields equal
-    the channel's for s < L - delta, with the base gait p['base'], default 'act')."""
-    if case_name in ("spiral-alpha1", "spiral-alpha2"):
-        key = "alpha_" + case_name[-1]
-        gait = SpiralInward(p["K"], p["V"], p["s_in"])
-    elif case_name in ("sinusoid-bend", "sinusoid-act"):
-        key = case_name.split("-")[1]
-        gait = SinusoidGait(p["zeta"], int(p["n"]), p["V"])
-    elif case_name.startswith("serpentine"):
-        key = p.get("base", "act")
-        gait = SinusoidGait(p["zeta"], int(p["n"]), p["V"])
-    else:
-        return None
-    if key not in _FIELDS or p.get("rhoJ", 0.0):
-        return None
-    rod = Rod(L=p["L"], EJ=p["EJ"], rhoA=p["rhoA"], gamma=p["gamma"])
-    table = _FIELDS[key]
-
-    def ref(name, s, t):
-        fun = table.get(name)
-        return None if fun is None else np.asarray(fun(s, t, rod, gait), dtype=float)
-
-    return ref

@@ -207,16 +207,18 @@ def test_gait_parameters_validated():
 
 
 def test_fields_for_case_lookup():
-    """The system shall look up the closed forms of a named case from its parameter dict."""
+    """The system shall look up the closed forms a case declares from its parameter dict."""
+    from activerod.comparisons.cases import get_case
+    from activerod.comparisons.checks import fields_for, fields_for_case
     p = {"L": 0.5, "EJ": 1e-3, "rhoA": 1.0, "rhoJ": 0.0, "gamma": 0.3, "K": 8.0, "V": 0.05, "s_in": 1.0}
-    ref = cf.fields_for_case("spiral-alpha2", p)
+    ref = fields_for_case(get_case("spiral-alpha2"), p)
     s = np.linspace(0, 0.5, 5)
     assert np.array_equal(ref("f", s, 3.0), cf.f_2(s, 3.0, SPIRAL_ROD, cf.SpiralInward(8.0, 0.05, 1.0)))
     assert ref("M", s, 3.0) is None
     q = {"L": SNAKE.L, "EJ": SNAKE.EJ, "rhoA": SNAKE.rhoA, "gamma": SNAKE.gamma, "zeta": ZETA, "n": 3, "V": V_SIN}
-    ref = cf.fields_for_case("sinusoid-act", q)
+    ref = fields_for_case(get_case("sinusoid-act"), q)
     assert np.array_equal(ref("N", s, 0.4), cf.N_act(s, 0.4, SNAKE, cf.SinusoidGait(ZETA, 3, V_SIN)))
-    ref = cf.fields_for_case("serpentine", dict(q, base="bend"))
+    ref = fields_for_case(get_case("serpentine"), dict(q, base="bend"))
     assert np.array_equal(ref("H", s, 0.4), cf.H_bend(s, 0.4, SNAKE, cf.SinusoidGait(ZETA, 3, V_SIN)))
-    assert cf.fields_for_case("spiral-passive", p) is None
-    assert cf.fields_for_case("sinusoid-act", dict(q, rhoJ=1e-4)) is None
+    assert fields_for_case(get_case("spiral-passive"), p) is None
+    assert fields_for("act", dict(q, rhoJ=1e-4)) is None

@@ -11,16 +11,28 @@ def test_validate_writes_report_metrics_and_figures(quick, quick_cache_dir, tmp_
     assert rc == 0, capsys.readouterr().out
     doc = json.loads((out / "metrics.json").read_text())
     assert doc["schema"] == 1 and doc["tier"] == "quick" and doc["passed"] is True
+    counts = doc["overall"]["counts"]
+    assert sum(counts.values()) == 4 and counts["fail"] == 0 and doc["overall"]["status"] in ("pass", "partial")
     assert set(doc["cases"]) == {"spiral-passive", "serpentine"}
     sp = doc["cases"]["spiral-passive"]
-    assert sp["continuum"]["passed"] and sp["continuum"]["residuals"]["exit_speed_vs_V"] < 1e-5
-    assert sp["studies"]["pymunk"]["layouts"]["end-corrected"]["links"] == [8, 16, 32]
+    assert sp["continuum"]["requirement"]["status"] == "pass"
+    assert sp["continuum"]["residuals"]["exit_speed_vs_V"] < 1e-5
+    st = sp["studies"]["pymunk"]
+    assert st["layouts"]["end-corrected"]["links"] == [16, 32, 64]
+    # the quick tier cannot fit over N >= 32: partial, with the full-tier checks listed as not run
+    assert st["requirement"]["status"] == "partial"
+    idle = [c for c in st["requirement"]["checks"] if not c["ran"]]
+    assert idle and all("full tier" in c["needs"] for c in idle)
+    assert doc["cases"]["serpentine"]["studies"]["mujoco"]["requirement"]["status"] == "pass"
+    assert {"s0", "exit_speed", "energy_balance", "stall_time", "ref_tail_free_stall_time"} <= set(doc["glossary"])
     assert any("serpentine" in f for f in doc["findings"])
     for v in ("mujoco", "pymunk", "numpy", "activerod_code"):
         assert doc["versions"][v]
+    import re
     html = (out / "report.html").read_text()
-    assert html.count("data:image/png;base64,") >= 6      # figures embedded: self-contained
-    assert "FINDING HOLDS" in html and "Summary" in html
+    srcs = re.findall(r'<img src="([^"]+)"', html) + re.findall(r"<img src='([^']+)'", html)
+    assert len(srcs) >= 6 and all((out / src).exists() for src in srcs)   # every figure beside the page
+    assert "spiral-passive" in html and "serpentine" in html and "partial" in html
     pngs = sorted(p.name for p in out.glob("*.png"))
     assert "spiral-passive-pymunk-convergence.png" in pngs and "serpentine-continuum.png" in pngs
     assert all((out / p).stat().st_size > 5000 for p in pngs)
