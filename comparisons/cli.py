@@ -8,6 +8,9 @@
   activerod regress [--update]            check (or rewrite) the quick-tier regression baselines
   activerod sweep CASE --engine E --grid  a parameter grid, one table
   activerod cache verify|clear|info       inspect and repair the run cache
+  activerod metrics [--json]              every metric: definition, units, what a good value is
+  activerod export CASE --links N         the case's MuJoCo chain as an MJCF model file
+  activerod animate CASE --links N        an animation of a chain run against the continuum
 
 Exit status: 0 success (a stall is an outcome, not a failure), 1 a requirement or run failed or a
 result could not be written, 2 a usage or parameter error (one line; --debug shows the traceback).
@@ -26,7 +29,7 @@ EPILOG = "Units are SI throughout. Run `activerod cases` for the case names."
 
 # commands that live in their own modules: each module has add_command(subparsers), which adds
 # its subparser and sets func (and, optionally, a module-level docstring line for --help)
-COMMAND_MODULES = ("cmd_export", "cmd_metrics", "cmd_animate")
+COMMAND_MODULES = ("cmd_export", "cmd_metrics", "cmd_animate", "cmd_budget")
 
 
 class UsageError(Exception):
@@ -375,6 +378,8 @@ def cmd_converge(args):
 
 # ---- sweep -----------------------------------------------------------------------------------------
 SWEEP_ENGINE_KEYS = ("links", "dt", "layout", "channel", "friction", "c_lat")
+# the contact model's friction coefficients, swept through MujocoOptions.contact_options
+SWEEP_CONTACT_KEYS = ("mu", "mu_lat")
 SWEEP_ID_COLUMNS = ("case", "engine", "layout", "links")
 
 
@@ -390,7 +395,9 @@ def _parse_grid(args, case) -> dict:
             raise UsageError(f"--grid {g}: no values")
         if k == "links":
             grid[k] = [_number(k, v, int, "--grid") for v in vals]
-        elif k in ("dt", "c_lat"):
+        elif k in ("dt", "c_lat") or k in SWEEP_CONTACT_KEYS:
+            if k in SWEEP_CONTACT_KEYS and getattr(args, "friction", None) != "contact":
+                raise UsageError(f"--grid {k}=...: a contact-model coefficient, needs --friction contact")
             grid[k] = [_number(k, v, float, "--grid") for v in vals]
         elif k in SWEEP_ENGINE_KEYS:
             grid[k] = vals
@@ -441,6 +448,8 @@ def cmd_sweep(args):
                 layout = v
             elif k in SWEEP_ENGINE_KEYS:
                 opts[k] = v
+            elif k in SWEEP_CONTACT_KEYS:
+                opts["contact_options"] = {**(opts.get("contact_options") or {}), k: v}
             else:
                 ov[k] = v
         specs.append(make_spec(case, engine, N, layout, args.tier, dt, ov, opts, args.t_end))
@@ -499,7 +508,8 @@ def cmd_validate(args):
         check_scheduler(args.scheduler, args.connect_timeout)
     from .report import validate
     return validate(quick=args.quick, out=args.out, jobs=args.jobs, cases=args.cases, engines=args.engines,
-                    scheduler=args.scheduler, cache_dir=args.cache, no_cache=args.no_cache)
+                    scheduler=args.scheduler, cache_dir=args.cache, no_cache=args.no_cache,
+                    single_file=args.single_file)
 
 
 def cmd_regress(args):
@@ -649,8 +659,10 @@ def build_parser():
     c = sub.add_parser("validate", help="run every study and write the validation report",
                        description="Runs the registry's studies (quick tier with --quick), checks every "
                        "requirement and writes DIR/report.html, DIR/metrics.json and DIR/*.png.")
-    c.add_argument("--quick", action="store_true", help="small N and short horizons (about 2 minutes)")
+    c.add_argument("--quick", action="store_true", help="small N and short horizons (about a minute on 2 cores)")
     c.add_argument("--out", default="report", metavar="DIR", help="output directory (default ./report)")
+    c.add_argument("--single-file", action="store_true", dest="single_file",
+                   help="embed the figures in report.html (one self-contained file) instead of beside it")
     c.add_argument("--cases", nargs="+", metavar="CASE", help="only these cases")
     c.add_argument("--engines", nargs="+", help="only these engines ('continuum' for the continuum checks)")
     c.add_argument("--jobs", type=_positive_int, default=2, help="parallel runs (default 2)")

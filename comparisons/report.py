@@ -50,7 +50,8 @@ from pathlib import Path
 
 from .figures import continuum_figure, study_figures
 from .html import write_html
-from .cache import RunCache, artifact_key, run_key, versions
+from .cache import RunCache, artifact_key, content_checksum, run_key, versions
+from .outputs import ensure_writable_dir
 from .cases import CASES, get_case
 from .checks import continuum_requirement
 from .requirements import overall, requirement, tag
@@ -148,9 +149,11 @@ def _tasks(plan, results, probes, selected, engines, tier) -> list:
     tasks = []
     for (case, engine, specs), res, pr in zip(plan, results, probes):
         reusable = all(r["status"] != "failed" or r.get("error_type") in DETERMINISTIC_FAILURES for r in res)
+        # keyed by what the runs contain, not only by what they were asked: a changed run entry
+        # (recomputed, or edited by hand) recomputes the tables and figures built on it
         key = artifact_key("study", {"case": case.name, "engine": engine, "tier": tier,
-                                     "runs": [run_key(s) for s in specs],
-                                     "probes": [run_key(p) for _, _, p, _ in pr]})
+                                     "runs": [[run_key(s), content_checksum(r)] for s, r in zip(specs, res)],
+                                     "probes": [[run_key(p), content_checksum(r)] for _, _, p, r in pr]})
         tasks.append({"kind": "study", "case": case.name, "engine": engine, "tier": tier, "specs": specs,
                       "results": res, "probes": pr, "key": key if reusable else None})
     if "continuum" in engines:
@@ -293,6 +296,19 @@ def print_report_summary(doc, file=sys.stdout):
           " requirements)", file=file)
 
 
+def _extra_sections(out_dir, tier, jobs, cache, ex, engines) -> dict:
+    """The full tier's studies beyond the per-case ones: the lateral-force budget (contact-model
+    chains against the continuum's required lateral friction). A section that fails is recorded
+    with its error; the report goes on."""
+    if tier != "full" or "mujoco" not in engines:
+        return {}
+    from .budget import budget_section
+    try:
+        return {"lateral_force_budget": jsonable(budget_section(out_dir, tier, jobs, cache, executor=ex))}
+    except Exception as exc:   # recorded in the report, the others carry on
+        return {"lateral_force_budget": {"error": f"{type(exc).__name__}: {exc}"}}
+
+
 def validate(quick=False, out="report", jobs=2, cases=None, engines=None, scheduler=None, cache_dir=None,
              no_cache=False, single_file=False) -> int:
     """Run the tier's studies and continuum checks, write DIR/metrics.json, report.html (figures
@@ -302,7 +318,7 @@ def validate(quick=False, out="report", jobs=2, cases=None, engines=None, schedu
     t_start = time.perf_counter()
     tier = "quick" if quick else "full"
     out_dir = Path(out)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    ensure_writable_dir(out_dir)
     selected = [get_case(n) for n in (cases or list(CASES))]
     engines = engines or ["continuum", *engine_names()]
     cache = RunCache(cache_dir, disabled=no_cache)
@@ -314,17 +330,19 @@ def validate(quick=False, out="report", jobs=2, cases=None, engines=None, schedu
         results, probes, cpu = _run_all(plan, tier, cache, ex)
         tasks = _tasks(plan, results, probes, selected, engines, tier)
         done = _postprocess_all(tasks, cache, ex, cpu)
+        extra = _extra_sections(out_dir, tier, jobs, cache, ex, engines)
     finally:
         ex.close()
     _assemble(doc, selected, tasks, done, idle, out_dir)
+    doc.update(extra)
     doc["glossary"] = _glossary(doc)
     doc["cpu_by_engine"] = cpu
     doc["wall_time"] = time.perf_counter() - t_start
+    print_report_summary(doc)          # the verdicts reach the terminal before any file is written
+    print(f"wall time {doc['wall_time']:.1f} s; CPU by engine (new runs): " +
+          ", ".join(f"{k} {v:.1f} s" for k, v in cpu.items()))
     with open(out_dir / "metrics.json", "w") as fh:
         json.dump(jsonable(doc), fh, indent=1)
     page = write_html(jsonable(doc), out_dir, single_file=single_file)
     print(f"wrote {page}, {out_dir / 'metrics.json'} and {len(list(out_dir.glob('*.png')))} figures")
-    print_report_summary(doc)
-    print(f"wall time {doc['wall_time']:.1f} s; CPU by engine (new runs): " +
-          ", ".join(f"{k} {v:.1f} s" for k, v in cpu.items()))
     return 0 if doc["passed"] else 1
