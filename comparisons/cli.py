@@ -222,10 +222,8 @@ def _engine(args, case):
 
 
 def cmd_simulate(args):
-    from ..multibody.record import Trajectory
-    from . import plots
     from .cases import get_case
-    from .study import make_spec, reference, run_metrics, simulate_spec
+    from .study import make_spec, run_metrics, simulate_spec
     case = get_case(args.case)
     eng = _engine(args, case)
     engine = eng.name
@@ -270,16 +268,10 @@ def cmd_simulate(args):
     if args.out:
         ok &= _write_json(args.out, doc)
     if args.plot and result["trajectory"]:
-        def draw(path):
-            # the figure of one run: snapshots of the chain over the continuum's
-            traj = Trajectory.from_dict(result["trajectory"])
-            ref = reference(case, overrides, spec["t_end"])
-            fl = [ref.fields(min(s.t, ref.t_final)) for s in traj.snapshots]
-            pr = case.problem(overrides)
-            plots.plot_snapshots(fl, f"{case.name}: continuum (shaded, red) and {engine} chain N = {args.links} "
-                                 f"(blue)", path, pr.rod.L, channel_xy_fn=plots.channel_walls(pr),
-                                 chain_snaps=traj.snapshots, chain_label=f"chain N={args.links}")
-        ok &= _draw(args.plot, draw)
+        # s0(t) against the continuum with the difference (FILE), and the snapshots beside it
+        # (FILE-snapshots.png): comparisons.figures.simulate_figure
+        from .figures import simulate_figure
+        ok &= _draw(args.plot, lambda p: simulate_figure(case, spec, result, p))
     # a stall is a physical outcome (exit 0); a failed run (NaN, drift, engine error) is 1
     return 0 if ok and result["status"] != "failed" else 1
 
@@ -487,15 +479,9 @@ def cmd_sweep(args):
         else:
             ok &= _write_json(args.out, doc)
     if args.plot:
-        # CALL SITE of the sweep figure: plots.plot_sweep(doc, path) draws the table above
-        from . import plots
-        draw = getattr(plots, "plot_sweep", None)
-        if draw is None:
-            print(f"activerod: error: this version cannot draw a sweep figure; {args.plot} not written",
-                  file=sys.stderr)
-            ok = False
-        else:
-            ok &= _draw(args.plot, lambda p: draw(doc, p))
+        # the swept metric against the swept parameter (comparisons.plots.plot_sweep)
+        from .plots import plot_sweep
+        ok &= _draw(args.plot, lambda p: plot_sweep(doc, p))
     return 0 if ok and all(r["status"] != "failed" for r in table) else 1
 
 

@@ -48,7 +48,8 @@ import time
 from pathlib import Path
 
 
-from .figures import continuum_figure, study_figures
+from .figures import continuum_caption, continuum_figure, study_figures
+from .walls import walls_comparison, walls_specs
 from .html import write_html
 from .cache import RunCache, artifact_key, content_checksum, run_key, versions
 from .outputs import ensure_writable_dir
@@ -70,7 +71,8 @@ def continuum_check(case, out_dir: Path, tier: str):
     req = continuum_requirement(case, sol, out["residuals"])
     fig = continuum_figure(case, fields, out_dir)
     return {"requirement": req, "residuals": out["residuals"], "checks": req["checks"],
-            "passed": req["status"] != "fail", "figure": fig.name, "wall_time": out["wall_time"]}
+            "passed": req["status"] != "fail", "figure": fig.name, "caption": continuum_caption(case),
+            "wall_time": out["wall_time"], "lateral_budget": out.get("lateral_budget")}
 
 
 def _bar(total, desc):
@@ -99,9 +101,15 @@ def postprocess(task: dict) -> dict:
             doc = continuum_check(case, d, task["tier"])
             names = [doc["figure"]]
         else:
+            cache = RunCache(*task["cache"]) if task.get("cache") else None
             doc = summarise(case, task["engine"], task["tier"], task["specs"], task["results"], task.get("probes"))
-            doc["figures"] = study_figures(case, task["engine"], doc, task["specs"], task["results"], d)
+            doc["figures"] = study_figures(case, task["engine"], doc, task["specs"], task["results"], d,
+                                           cache=cache)
             names = [f for f, _ in doc["figures"]]
+            if "channel" in case.study(task["engine"]).options:
+                N = min(max(s["links"] for s in task["specs"]), WALLS_MAX_N)
+                doc["walls"] = walls_comparison(case, N, d, tier=task["tier"], cache=cache)
+                names.append(doc["walls"]["figure"])
         files = {n: base64.b64encode((d / n).read_bytes()).decode() for n in names if n and (d / n).exists()}
     return {"doc": jsonable(doc), "files": files, "cpu": time.process_time() - t0}
 
@@ -117,6 +125,9 @@ def _plan(selected, engines, tier):
                 else:
                     idle.append((case, st.engine))
     return plan, idle
+
+
+WALLS_MAX_N = 64    # the walls model at N = 128 costs several minutes; 64 shows its difference
 
 
 def _run_all(plan, tier, cache, ex):
@@ -136,14 +147,20 @@ def _run_all(plan, tier, cache, ex):
         pres = run_specs(pspecs, cache, ex, progress=True, desc="floor probes")
         for (i, k, lay, p), r in zip(pplan, pres):
             probes[i].append((k, lay, p, r))
+    # channel studies: the literal walls beside the grooves at the study's finest N (at most
+    # WALLS_MAX_N), in the same pool; the post-processing draws them from the cache
+    wplan = [(i, w) for i, (case, engine, sp) in enumerate(plan) if "channel" in case.study(engine).options
+             for w in walls_specs(case, min(max(x["links"] for x in sp), WALLS_MAX_N), tier)]
+    wspecs = [w for _, w in wplan]
+    wres = run_specs(wspecs, cache, ex, progress=True, desc="walls") if wspecs else []
     cpu = {}
-    for s, r in zip(specs + pspecs, flat + pres):
+    for s, r in zip(specs + pspecs + wspecs, flat + pres + wres):
         if not r.get("cached"):
             cpu[s["engine"]] = cpu.get(s["engine"], 0.0) + float(r.get("cpu") or 0.0)
     return results, probes, cpu
 
 
-def _tasks(plan, results, probes, selected, engines, tier) -> list:
+def _tasks(plan, results, probes, selected, engines, tier, cache) -> list:
     """Post-processing tasks (study tables and figures, continuum checks), each with the cache key
     that lets a later validate reuse it when its inputs (runs, parameters, code) are unchanged."""
     tasks = []
@@ -155,7 +172,8 @@ def _tasks(plan, results, probes, selected, engines, tier) -> list:
                                      "runs": [[run_key(s), content_checksum(r)] for s, r in zip(specs, res)],
                                      "probes": [[run_key(p), content_checksum(r)] for _, _, p, r in pr]})
         tasks.append({"kind": "study", "case": case.name, "engine": engine, "tier": tier, "specs": specs,
-                      "results": res, "probes": pr, "key": key if reusable else None})
+                      "results": res, "probes": pr, "key": key if reusable else None,
+                      "cache": [str(cache.dir), cache.disabled]})
     if "continuum" in engines:
         for case in selected:
             tasks.append({"kind": "continuum", "case": case.name, "tier": tier,
@@ -328,7 +346,7 @@ def validate(quick=False, out="report", jobs=2, cases=None, engines=None, schedu
     ex = make_executor(jobs, scheduler)
     try:
         results, probes, cpu = _run_all(plan, tier, cache, ex)
-        tasks = _tasks(plan, results, probes, selected, engines, tier)
+        tasks = _tasks(plan, results, probes, selected, engines, tier, cache)
         done = _postprocess_all(tasks, cache, ex, cpu)
         extra = _extra_sections(out_dir, tier, jobs, cache, ex, engines)
     finally:
