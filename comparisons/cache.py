@@ -67,8 +67,53 @@ def versions() -> dict:
     return out
 
 
+def _multibody_imports(path: Path) -> set:
+    """Names of the activerod.multibody modules a source file imports (relative or absolute)."""
+    import ast
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom):
+            if node.level == 1 and node.module:
+                out.add(node.module.split(".")[0])
+            elif node.level == 1:
+                out.update(a.name for a in node.names)
+            elif node.level == 0 and (node.module or "").startswith("activerod.multibody."):
+                out.add(node.module.split(".")[2])
+        elif isinstance(node, ast.Import):
+            out.update(a.name.split(".")[2] for a in node.names if a.name.startswith("activerod.multibody."))
+    return out
+
+
+@lru_cache(maxsize=None)
+def engine_code_version(engine: str) -> str:
+    """sha256 over the source that decides an engine's runs: continuum/, the engine's own module and
+    every multibody module it imports, transitively. A change to another engine leaves its runs
+    cached."""
+    import importlib
+    import sys
+    from ..multibody.engine import get_engine
+    eng = get_engine(engine)
+    mb = Path(importlib.import_module("activerod.multibody").__file__).parent
+    first = Path(sys.modules[type(eng).__module__].__file__)
+    todo, seen = [first], set()
+    while todo:
+        f = todo.pop()
+        if f in seen or not f.exists():
+            continue
+        seen.add(f)
+        todo += [mb / f"{name}.py" for name in _multibody_imports(f)]
+    h = hashlib.sha256(code_version(("continuum",)).encode())
+    for f in sorted(seen):
+        h.update(f.name.encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
 def run_key(spec: dict) -> str:
-    payload = json.dumps({"spec": spec, "versions": {k: v for k, v in versions().items() if k != "activerod"}},
+    """The key of a run: its spec, the library versions and the source its engine runs on."""
+    vers = {k: v for k, v in versions().items() if k not in ("activerod", "activerod_code")}
+    code = engine_code_version(spec["engine"]) if "engine" in spec else code_version()
+    payload = json.dumps({"spec": spec, "versions": vers, "code": code},
                          sort_keys=True, default=repr)
     return hashlib.sha256(payload.encode()).hexdigest()
 

@@ -198,6 +198,42 @@ def _summary_rows(doc):
             yield name, f"{eng} chain", st, status, bool(s.get("finding"))
 
 
+# sections of the full tier beyond the cases: (metrics.json key, title)
+EXTRA_SECTIONS = (("lateral_force_budget", "Lateral-force budget"),)
+
+
+def _extra_section(key, title, sec, out_dir, single_file) -> str:
+    """A study across cases (the lateral-force budget): its statements, its tables, its figures."""
+    h = [f"<h2 id='{key}'>{html.escape(title)}</h2>"]
+    if sec.get("error"):
+        return h[0] + f"<p>{_badge('fail')} the section could not be computed: {html.escape(sec['error'])}</p>"
+    h += [f"<p>{html.escape(t)}</p>" for t in sec.get("statements") or []]
+    budgets = sec.get("budgets") or {}
+    if budgets:
+        h.append("<table><tr><th>case</th><th>continuum</th><th>status</th><th>max |f| [N/m]</th>"
+                 "<th>mu_lat required</th></tr>")
+        for case, b in budgets.items():
+            for tail, v in (b.get("variants") or {}).items():
+                h.append(f"<tr><td class='nw'>{html.escape(case)}</td><td>{'paper' if tail == 'paper' else 'tail-free'}"
+                         f"</td><td>{html.escape(str(v.get('status')))}</td><td>{_fmt(v.get('max_f'))}</td>"
+                         f"<td>{_fmt(v.get('mu_lat_required'))}</td></tr>")
+        h.append("</table>")
+    per_n = (sec.get("sweep") or {}).get("per_n") or {}
+    if per_n:
+        h.append("<table><tr><th>N</th><th>measured threshold mu_lat (aligned head path at 1 % of L)</th>"
+                 "<th>/ required (paper's model)</th></tr>")
+        req = (sec.get("sweep") or {}).get("mu_lat_required")
+        req = req.get("paper") if isinstance(req, dict) else req
+        for N, d in per_n.items():
+            t = ((d.get("threshold") or {}).get("path_paper") or {}).get("mu_lat")
+            ratio = t / req if (t is not None and req) else None
+            h.append(f"<tr><td>{html.escape(str(N))}</td><td>{_fmt(t)}</td><td>{_fmt(ratio)}</td></tr>")
+        h.append("</table>")
+    for f in sec.get("figures") or []:
+        h.append(_figure(out_dir, f["file"], f.get("caption", ""), single_file))
+    return "\n".join(h)
+
+
 def write_html(doc: dict, out_dir: Path, single_file: bool = False) -> Path:
     """Write out_dir/report.html; figures are referenced beside it, or embedded with single_file."""
     out_dir = Path(out_dir)
@@ -215,6 +251,9 @@ def write_html(doc: dict, out_dir: Path, single_file: bool = False) -> Path:
     toc = ["<nav><h2>Contents</h2><ol><li><a href='#summary'>Summary</a></li>"]
     for name, c in doc["cases"].items():
         toc.append(f"<li><a href='#{html.escape(name)}'>{html.escape(name)}</a>: {html.escape(c.get('title', ''))}</li>")
+    for key, title in EXTRA_SECTIONS:
+        if doc.get(key):
+            toc.append(f"<li><a href='#{key}'>{html.escape(title)}</a></li>")
     toc.append("<li><a href='#versions'>Versions and machine</a></li></ol></nav>")
     h += toc
     h.append("<h2 id='summary'>Summary</h2><table class='wide'><tr><th>case</th><th>model</th>"
@@ -232,6 +271,9 @@ def write_html(doc: dict, out_dir: Path, single_file: bool = False) -> Path:
                 f"<li>{html.escape(t if isinstance(t, str) else json.dumps(t))}</li>" for t in items) + "</ul>")
     for name, c in doc["cases"].items():
         h.append(_case_section(name, c, out_dir, glossary, single_file))
+    for key, title in EXTRA_SECTIONS:
+        if doc.get(key):
+            h.append(_extra_section(key, title, doc[key], out_dir, single_file))
     v = {**(doc.get("versions") or {}), **(doc.get("machine") or {})}
     h.append("<h2 id='versions'>Versions and machine</h2><table>" + "".join(
         f"<tr><td>{html.escape(k)}</td><td>{_fmt(x)}</td></tr>" for k, x in v.items()) + "</table>")

@@ -1,7 +1,7 @@
 """`activerod validate`: run every study, check every requirement, write the report.
 
-Outputs in DIR: report.html (self-contained, figures embedded), metrics.json and the figures as PNG
-files. metrics.json schema (version 1):
+Outputs in DIR: report.html (the figures beside it, referenced; with single_file, embedded), metrics.json
+and the figures as PNG files (and a GIF per free-path finding). metrics.json schema (version 1):
   {"schema": 1, "tier", "generated", "wall_time", "cpu_by_engine": {engine: s}, "versions", "machine",
    "overall": {"status": STATUS, "counts": {"pass": n, "partial": n, "not-checked": n, "fail": n}},
    "passed": bool (no requirement failed and no run failed), "failures": [text], "findings": [text],
@@ -9,7 +9,12 @@ files. metrics.json schema (version 1):
    "cases": {name: {"title", "kind", "figure", "requirement" (the case's line, text), "params",
                     "continuum": {"requirement": REQUIREMENT, "residuals": {name: value}, "figure",
                                   "wall_time", "passed"},
-                    "studies": {engine: STUDY}}}}
+                    "studies": {engine: STUDY}}},
+   "lateral_force_budget" (full tier): {"budgets", "sweep", "map", "map_points", "feasibility", "figures",
+                                        "statements", ...} (comparisons.budget.budget_section) or {"error"}}
+  The continuum part also carries "caption" and "lateral_budget" ({tail: continuum.budget numbers}
+  for free-path cases); a channel STUDY carries "walls" (comparisons.walls.walls_comparison: groove
+  against walls at the study's finest N, at most 64).
   STATUS is one of "pass" (every check ran and held), "partial" (some ran, all held, others could
   not run at this tier or with these N), "not-checked" (none could run), "fail" (one ran and failed).
   REQUIREMENT = {"statement": str, "status": STATUS, "finding": bool, "checks": [CHECK, ...]}

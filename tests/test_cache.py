@@ -12,12 +12,24 @@ RUN = {"status": "completed", "message": "", "trajectory": {"s0": [0.1, 0.2]}, "
 
 
 def test_key_changes_with_any_parameter():
-    spec = {"case": "spiral-passive", "links": 16, "params": {"EJ": 1e-3}, "dt": None}
+    spec = {"case": "spiral-passive", "engine": "pymunk", "links": 16, "params": {"EJ": 1e-3}, "dt": None}
     k = run_key(spec)
     assert k == run_key(json.loads(json.dumps(spec)))
     assert k != run_key({**spec, "links": 32})
     assert k != run_key({**spec, "params": {"EJ": 1.0001e-3}})
     assert k != run_key({**spec, "dt": 1e-4})
+    assert k != run_key({**spec, "engine": "mujoco"})
+
+
+def test_engine_code_version_covers_the_engine_modules_only():
+    """A run's key hashes the source its engine runs on: continuum/, the engine's module and the
+    multibody modules it imports; the other engine's module is not part of it."""
+    from pathlib import Path
+    from activerod.comparisons.cache import _multibody_imports, engine_code_version
+    import activerod.multibody.pymunk_channel as pc
+    used = _multibody_imports(Path(pc.__file__))
+    assert {"chain", "record", "engine"} <= used and "mujoco_plane" not in used
+    assert engine_code_version("pymunk") != engine_code_version("mujoco")
 
 
 def test_versions_name_the_engines_and_the_code():
