@@ -131,7 +131,7 @@ def converge(case, engine: str | None = None, links=None, layouts=None, tier: st
 
 
 def validate(quick: bool = True, out: str = "report", jobs: int = 2, cases=None, engines=None,
-             cache_dir=None, no_cache: bool = False) -> int:
+             cache_dir=None, no_cache: bool = False, limits: bool = False) -> int:
     """Run the validation report (``activerod validate``) and return its exit status.
 
     Parameters
@@ -148,6 +148,8 @@ def validate(quick: bool = True, out: str = "report", jobs: int = 2, cases=None,
         Run cache directory (default ``.activerod-cache`` or ``$ACTIVEROD_CACHE``).
     no_cache : bool
         Neither read nor write the run cache.
+    limits : bool
+        Add the free-path double-limit study (several minutes; comparisons.limits).
 
     Returns
     -------
@@ -156,4 +158,4 @@ def validate(quick: bool = True, out: str = "report", jobs: int = 2, cases=None,
     """
     from .report import validate as _validate
     return _validate(quick=quick, out=out, jobs=jobs, cases=cases, engines=engines, cache_dir=cache_dir,
-                     no_cache=no_cache)
+                     no_cache=no_cache, limits=limits)

@@ -29,109 +29,13 @@ EPILOG = "Units are SI throughout. Run `activerod cases` for the case names."
 
 # commands that live in their own modules: each module has add_command(subparsers), which adds
 # its subparser and sets func (and, optionally, a module-level docstring line for --help)
-COMMAND_MODULES = ("cmd_export", "cmd_metrics", "cmd_animate", "cmd_budget")
+COMMAND_MODULES = ("cmd_export", "cmd_metrics", "cmd_animate", "cmd_budget", "cmd_limits")
+
+from .cli_common import (UsageError, _cache, _check_outputs, _check_specs,  # noqa: E402,F401
+                         _draw, _engine, _engine_options, _executor, _number, _parse_sets, _positive_float,
+                         _positive_int, _write_json)
 
 
-class UsageError(Exception):
-    pass
-
-
-def _number(name, v, kind=float, where="--set"):
-    """v as a number of the parameter's type, or a one-line UsageError."""
-    try:
-        x = float(v)
-    except (TypeError, ValueError):
-        raise UsageError(f"{where} {name}={v}: {name} must be a number") from None
-    if kind is int:
-        if not (math.isfinite(x) and x == int(x)):
-            raise UsageError(f"{where} {name}={v}: {name} must be an integer")
-        return int(x)
-    return x
-
-
-def _parse_sets(items, case=None, where="--set") -> dict:
-    """NAME=VALUE pairs; with a case, a value of a numeric parameter must be a number."""
-    out = {}
-    for it in items or ():
-        if "=" not in it:
-            raise UsageError(f"--set expects NAME=VALUE, got {it!r}")
-        k, v = (x.strip() for x in it.split("=", 1))
-        default = case.params.get(k) if case is not None else None
-        if isinstance(default, bool) or (case is not None and k in case.params and
-                                         not isinstance(default, (int, float))):
-            out[k] = v
-        elif isinstance(default, (int, float)):
-            out[k] = _number(k, v, int if isinstance(default, int) else float, where)
-        else:
-            try:
-                out[k] = float(v)
-            except ValueError:
-                out[k] = v
-    if case is not None:
-        case.resolved(out)      # unknown names: ParameterError naming the known ones
-    return out
-
-
-FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
-
-
-def _check_outputs(args, *names):
-    """--out, --plot (and the like) created and tested for writability before any run; a figure
-    needs a known suffix (matplotlib would otherwise write to another name than the one checked)."""
-    from .outputs import ensure_writable_file
-    for name in names:
-        path = getattr(args, name, None)
-        if path and name == "plot" and Path(path).suffix.lower() not in FIGURE_SUFFIXES:
-            raise UsageError(f"--plot {path}: a figure file must end in {', '.join(FIGURE_SUFFIXES)}")
-        if path:
-            ensure_writable_file(path)
-
-
-def _write_json(path, data) -> bool:
-    from .outputs import write_or_report
-    from .study import jsonable
-
-    def write(p):
-        with open(p, "w") as fh:
-            json.dump(jsonable(data), fh, indent=1)
-    return write_or_report(path, write, "the JSON")
-
-
-def _draw(path, draw, what="the figure") -> bool:
-    """Draw a figure after the results are printed; a failure is one line, not a lost result."""
-    from .outputs import write_or_report
-    try:
-        return write_or_report(path, draw, what)
-    except Exception as exc:   # a drawing error must not hide the printed results
-        print(f"activerod: error: could not draw {what} {path}: {type(exc).__name__}: {exc}", file=sys.stderr)
-        return False
-
-
-def _check_specs(specs):
-    """Every spec checked by its engine before any run (N < 2, unknown layout or option, a time
-    step beyond the stability limit): a ParameterError here is a usage error, exit 2."""
-    from .study import check_spec
-    seen = set()
-    for spec in specs:
-        k = (spec["engine"], spec["links"], spec["layout"], spec["dt"], json.dumps(spec["options"], sort_keys=True,
-                                                                              default=repr),
-             json.dumps(spec["overrides"], sort_keys=True, default=repr), spec["t_end"])
-        if k not in seen:
-            seen.add(k)
-            check_spec(spec)
-
-
-def _executor(args):
-    from .executors import make_executor
-    return make_executor(args.jobs, args.scheduler, getattr(args, "connect_timeout", None))
-
-
-def _cache(args):
-    from .cache import RunCache
-    return RunCache(args.cache, disabled=getattr(args, "no_cache", False))
-
-
-# ---- cases -----------------------------------------------------------------------------------------
 def cmd_cases(args):
     from .cases import CASES
     rows = []
@@ -201,26 +105,6 @@ def cmd_continuum(args):
 
 
 # ---- simulate --------------------------------------------------------------------------------------
-def _engine_options(args, case):
-    opts = {}
-    if getattr(args, "channel", None):
-        opts["channel"] = args.channel
-    if getattr(args, "friction", None):
-        opts["friction"] = args.friction
-    if getattr(args, "c_lat", None) is not None:
-        opts["c_lat"] = args.c_lat
-    return opts
-
-
-def _engine(args, case):
-    """The engine named by --engine (default: the one of the case's kind), checked against the case."""
-    from ..multibody.engine import default_engine, get_engine
-    eng = get_engine(args.engine or default_engine(case.kind))
-    if case.kind not in eng.kinds:
-        raise UsageError(f"engine {eng.name!r} does not run {case.kind} cases (it runs: {', '.join(eng.kinds)})")
-    return eng
-
-
 def cmd_simulate(args):
     from .cases import get_case
     from .study import make_spec, run_metrics, simulate_spec
@@ -495,7 +379,7 @@ def cmd_validate(args):
     from .report import validate
     return validate(quick=args.quick, out=args.out, jobs=args.jobs, cases=args.cases, engines=args.engines,
                     scheduler=args.scheduler, cache_dir=args.cache, no_cache=args.no_cache,
-                    single_file=args.single_file)
+                    single_file=args.single_file, limits=args.limits)
 
 
 def cmd_regress(args):
@@ -530,26 +414,6 @@ def cmd_cache(args):
 
 
 # ---- parser ----------------------------------------------------------------------------------------
-def _positive_int(v):
-    try:
-        n = int(v)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {v!r}")
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {v}")
-    return n
-
-
-def _positive_float(v):
-    try:
-        x = float(v)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {v!r}")
-    if not (x > 0 and math.isfinite(x)):
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {v}")
-    return x
-
-
 def build_parser():
     p = argparse.ArgumentParser(prog="activerod", description=__doc__.split("\n\n")[0] +
                                 " Validates the continuum theory of snake-like locomotion (Cicconofri & "
@@ -647,6 +511,8 @@ def build_parser():
                        "requirement and writes DIR/report.html, DIR/metrics.json and DIR/*.png.")
     c.add_argument("--quick", action="store_true", help="small N and short horizons (about a minute on 2 cores)")
     c.add_argument("--out", default="report", metavar="DIR", help="output directory (default ./report)")
+    c.add_argument("--limits", action="store_true",
+                   help="add the free-path double-limit study (N up to 512 x c_lat 1e3..1e6; several minutes)")
     c.add_argument("--single-file", action="store_true", dest="single_file",
                    help="embed the figures in report.html (one self-contained file) instead of beside it")
     c.add_argument("--cases", nargs="+", metavar="CASE", help="only these cases")

@@ -6,7 +6,7 @@ import sys
 
 
 def cmd_animate(args):
-    from . import cli
+    from . import cli_common as cli
     from .animate import FRAMES, animate_spec
     from .cases import get_case
     from .study import make_spec

@@ -39,7 +39,7 @@ def _map_lines(fmap: dict) -> list:
 
 
 def cmd_budget(args):
-    from . import cli
+    from . import cli_common as cli
     from .budget import continuum_budget, demand_distribution, feasibility_map, format_budget, slip_sweep
     from .cases import get_case
     from .study import jsonable

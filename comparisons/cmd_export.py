@@ -7,7 +7,7 @@ import sys
 
 
 def cmd_export(args):
-    from . import cli
+    from . import cli_common as cli
     from .cases import get_case
     from ..multibody.mujoco_model import export
     case = get_case(args.case)

@@ -199,7 +199,8 @@ def _summary_rows(doc):
 
 
 # sections of the full tier beyond the cases: (metrics.json key, title)
-EXTRA_SECTIONS = (("lateral_force_budget", "Lateral-force budget"),)
+EXTRA_SECTIONS = (("lateral_force_budget", "Lateral-force budget"),
+                  ("free_path_limits", "Free-path double limit: N to infinity, then c_lat to infinity"))
 
 
 def _extra_section(key, title, sec, out_dir, single_file) -> str:
@@ -208,6 +209,22 @@ def _extra_section(key, title, sec, out_dir, single_file) -> str:
     if sec.get("error"):
         return h[0] + f"<p>{_badge('fail')} the section could not be computed: {html.escape(sec['error'])}</p>"
     h += [f"<p>{html.escape(t)}</p>" for t in sec.get("statements") or []]
+    if sec.get("requirement"):
+        req = sec["requirement"]
+        h.append(f"<p>{html.escape(req.get('statement', ''))} {_badge(req.get('status', 'not-checked'))}</p>")
+        h.append(_checks_table(req.get("checks") or []))
+    for case, rows in (sec.get("tables") or {}).items():
+        h.append(f"<p><b>{html.escape(case)}</b>: s0 at the horizon and stall time, per layout, c_lat and N</p>")
+        h.append("<table><tr><th>layout</th><th>c_lat [N s/m^2]</th><th>N</th><th>s0 end [m]</th>"
+                 "<th>stall [s]</th><th>s0 error vs paper</th><th>vs tail-free</th></tr>" + "".join(
+                     f"<tr><td>{html.escape(str(r.get('layout')))}</td><td>{_fmt(r.get('c_lat'))}</td>"
+                     f"<td>{_fmt(r.get('N'))}</td><td>{_fmt(r.get('s0_end'))}</td><td>{_fmt(r.get('stall_time'))}</td>"
+                     f"<td>{_fmt(r.get('s0_err_paper'))}</td><td>{_fmt(r.get('s0_err_free'))}</td></tr>"
+                     for r in rows) + "</table>")
+    if sec.get("figure"):
+        h.append(_figure(out_dir, sec["figure"], "s0 error of the chains' N -> infinity limits against the paper's "
+                         "and the tail-free continuum as c_lat grows, against l/L (l = (EJ/(c_lat V))^(1/3)).",
+                         single_file))
     budgets = sec.get("budgets") or {}
     if budgets:
         h.append("<table><tr><th>case</th><th>continuum</th><th>status</th><th>max |f| [N/m]</th>"

@@ -282,6 +282,7 @@ def _assemble(doc, selected, tasks, done, idle, out_dir):
                 doc["failures"] += [f"{case.name} [{eng}]: run failed: {lay} N={n}: {m}"
                                     for n, m, st in zip(d["links"], d["messages"], d["status"]) if st == "failed"]
         doc["cases"][case.name] = entry
+    doc["statuses"] = statuses
     doc["overall"] = overall(statuses)
     doc["passed"] = not doc["failures"]
 
@@ -319,21 +320,31 @@ def print_report_summary(doc, file=sys.stdout):
           " requirements)", file=file)
 
 
-def _extra_sections(out_dir, tier, jobs, cache, ex, engines) -> dict:
-    """The full tier's studies beyond the per-case ones: the lateral-force budget (contact-model
-    chains against the continuum's required lateral friction). A section that fails is recorded
-    with its error; the report goes on."""
-    if tier != "full" or "mujoco" not in engines:
-        return {}
-    from .budget import budget_section
-    try:
-        return {"lateral_force_budget": jsonable(budget_section(out_dir, tier, jobs, cache, executor=ex))}
-    except Exception as exc:   # recorded in the report, the others carry on
-        return {"lateral_force_budget": {"error": f"{type(exc).__name__}: {exc}"}}
+def _extra_sections(out_dir, tier, jobs, cache, ex, engines, limits=False) -> dict:
+    """The studies across cases: in the full tier the lateral-force budget (contact-model chains
+    against the continuum's required lateral friction); with limits=True (the limits tier) the
+    free-path double limit N -> infinity, then c_lat -> infinity (comparisons.limits, several
+    minutes). A section that fails is recorded with its error; the report goes on."""
+    out = {}
+    if "mujoco" not in engines:
+        return out
+    if tier == "full":
+        from .budget import budget_section
+        try:
+            out["lateral_force_budget"] = jsonable(budget_section(out_dir, tier, jobs, cache, executor=ex))
+        except Exception as exc:   # recorded in the report, the others carry on
+            out["lateral_force_budget"] = {"error": f"{type(exc).__name__}: {exc}"}
+    if limits:
+        from .limits import limits_section
+        try:
+            out["free_path_limits"] = jsonable(limits_section(out_dir, "full", jobs, cache))
+        except Exception as exc:
+            out["free_path_limits"] = {"error": f"{type(exc).__name__}: {exc}"}
+    return out
 
 
 def validate(quick=False, out="report", jobs=2, cases=None, engines=None, scheduler=None, cache_dir=None,
-             no_cache=False, single_file=False) -> int:
+             no_cache=False, single_file=False, limits=False) -> int:
     """Run the tier's studies and continuum checks, write DIR/metrics.json, report.html (figures
     beside it, or embedded with single_file) and the figures, print the summary; 0 when no
     requirement fails and no run fails, 1 otherwise."""
@@ -353,11 +364,21 @@ def validate(quick=False, out="report", jobs=2, cases=None, engines=None, schedu
         results, probes, cpu = _run_all(plan, tier, cache, ex)
         tasks = _tasks(plan, results, probes, selected, engines, tier, cache)
         done = _postprocess_all(tasks, cache, ex, cpu)
-        extra = _extra_sections(out_dir, tier, jobs, cache, ex, engines)
+        extra = _extra_sections(out_dir, tier, jobs, cache, ex, engines, limits)
     finally:
         ex.close()
     _assemble(doc, selected, tasks, done, idle, out_dir)
     doc.update(extra)
+    statuses = doc.pop("statuses")
+    for key in ("free_path_limits",):
+        req = (extra.get(key) or {}).get("requirement")
+        if req:
+            statuses.append(req["status"])
+            doc["findings" if req.get("finding") else "goals"].append(f"{key}: {req['statement']} -> {req['status']}")
+        elif (extra.get(key) or {}).get("error"):
+            doc["failures"].append(f"{key}: {extra[key]['error']}")
+    doc["overall"] = overall(statuses)
+    doc["passed"] = not doc["failures"]
     doc["glossary"] = _glossary(doc)
     doc["cpu_by_engine"] = cpu
     doc["wall_time"] = time.perf_counter() - t_start

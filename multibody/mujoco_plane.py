@@ -29,6 +29,7 @@ RECORD_DT = 0.01       # s, default spacing of the recorded time series
 REST_DT = 0.04         # s, default spacing of the exact evaluations of alpha (RestAngles)
 SPEED_LIMIT = 100.0    # a link faster than SPEED_LIMIT * max(s0dot_init, 1 m/s) is a blow-up
 GAP_LIMIT = 0.05       # a joint gap larger than GAP_LIMIT * ds is a blow-up
+DRAG_MOMENTS = ("none", "link", "relative")   # the drag model's moment about the link centre (PlaneChain)
 STALL_SPEED = 1e-6     # m/s, s0' at or below it is a stop (a stopping chain falls from 1e-3 m/s to it in ~10 steps)
 ENERGY_LIMIT = 0.2     # |E - E0 - W + D| beyond ENERGY_LIMIT x (energy scale, _Run) is a blow-up (drag)
 
@@ -55,7 +56,7 @@ class PlaneChain:
     """
 
     def __init__(self, chain, dt: float, friction: str = "drag", c_lat: float = C_LAT,
-                 contact_opts: dict | None = None, frames=None):
+                 contact_opts: dict | None = None, frames=None, drag_moment: str = "none"):
         self.chain, self.N, self.dt = chain, chain.N, float(dt)
         self.friction, self.c_lat = friction, float(c_lat)
         self.drag = friction == "drag"              # the re-aimed drag model
@@ -68,6 +69,15 @@ class PlaneChain:
         self.gamma = chain.rod.gamma
         self.joint_c = chain.joint_stiffness.astype(float)
         self.drag_c = self.c_lat * self.l                   # N s/m, lateral drag of each link
+        # the drag's moment about the link centre: a drag c_lat spread along a rigid link turning at
+        # omega adds -c_lat l^3/12 omega (two-point Gauss quadrature of the drag gives the same).
+        # 'link' damps each link's rotation so; 'relative' damps only its rotation relative to its
+        # neighbours' mean, omega_i - (omega_{i-1} + omega_{i+1})/2 (one-sided at the ends), with
+        # c_lat l^3/48: a uniform turn costs nothing, the alternating mode omega_i = +-a the moment's
+        self.drag_moment = drag_moment if self.drag else "none"
+        m3 = self.c_lat * self.l ** 3
+        self.drag_m = m3 / 12.0 if self.drag_moment == "link" else np.zeros(chain.N)
+        self.drag_rel = m3 / 48.0 if self.drag_moment == "relative" else None
         self.contact_opts = dict(contact_opts or {})
         self.model = self._compile()
         self.data = mujoco.MjData(self.model)
@@ -93,8 +103,24 @@ class PlaneChain:
                                 springlength=[0.0, 0.0])
             t.wrap_joint(f"th{j + 1}", 1.0)
             t.wrap_joint(f"th{j}", -1.0)
+        if self.drag_rel is not None:
+            for i, nb in enumerate(self._rel_neighbours()):
+                t = spec.add_tendon(name=f"rel{i}", damping=float(self.drag_rel[i]))
+                t.wrap_joint(f"th{i}", 1.0)
+                for k in nb:
+                    t.wrap_joint(f"th{k}", -1.0 / len(nb))
         self.spec = spec
         return spec.compile()
+
+    def _rel_neighbours(self):
+        return [[1]] + [[i - 1, i + 1] for i in range(1, self.N - 1)] + [[self.N - 2]]
+
+    def relative_rotation(self, omega):
+        """omega_i minus its neighbours' mean (the 'relative' drag moment's rate), (N,)."""
+        e = np.empty_like(omega)
+        e[0], e[-1] = omega[0] - omega[1], omega[-1] - omega[-2]
+        e[1:-1] = omega[1:-1] - 0.5 * (omega[:-2] + omega[2:])
+        return e
 
     def _add_link(self, spec, i):
         li = float(self.l[i])
@@ -103,7 +129,7 @@ class PlaneChain:
         b.add_joint(name=f"x{i}", type=_SLIDE, axis=[1, 0, 0], frictionloss=float(self.gamma * li),
                     solref_friction=[FRICTION_TIMECONST * self.dt, 1.0])
         b.add_joint(name=f"y{i}", type=_SLIDE, axis=[0, 1, 0], damping=float(self.drag_c[i]))
-        b.add_joint(name=f"th{i}", type=_HINGE, axis=[0, 0, 1])
+        b.add_joint(name=f"th{i}", type=_HINGE, axis=[0, 0, 1], damping=float(self.drag_m[i]))
         b.explicitinertial = True
         b.mass = float(self.m[i])
         b.ipos = [0.0, 0.0, 0.0]
@@ -324,7 +350,7 @@ class _Run:
         self.gap_max = self.energy_scale = self.mj_step_time = 0.0
         self.step = 0
         self.stall_time = None
-        self.diss_lat_points = np.zeros(chain.N)     # sum over steps of v_lat^2, per link
+        self.diss_lat_points = np.zeros(chain.N)     # sum over steps of the lateral drag's power, per link
         if pc.drag and pc.gamma > 0:
             self._fr = None                          # the friction rows, known after the first step
 
@@ -382,7 +408,7 @@ class _Run:
                                     else (0.0 if self.pc.drag else float("nan"))),
             "momentum_residual_N": [float(b) for b in self.balance],
             "max_joint_gap_m": self.gap_max,
-            "lateral_dissipation_J": (self.diss_lat_points * self.dt * self.pc.drag_c).tolist(),
+            "lateral_dissipation_J": (self.diss_lat_points * self.dt).tolist(),
             "stall_time": self.stall_time,
             "steps": self.step, "wall_time_s": wall,
             "steps_per_s": self.step / wall if wall > 0 else float("nan"),
@@ -474,10 +500,15 @@ class _Run:
         speed after the step (the implicit damping's force), -F (v_ax_old + v_ax)/2 with the
         frictionloss force F the step applied (its work on the step's mean axial speed)."""
         V, d = self.pc.V, self.pc.data
-        v_lat = V[:, 1]
-        v2 = v_lat * v_lat
-        self.diss_lat_points += v2
-        p = float(np.dot(self.pc.drag_c, v2))
+        v_lat, om = V[:, 1], V[:, -1]
+        p_lat = self.pc.drag_c * (v_lat * v_lat)
+        if self.pc.drag_moment == "link":       # the hinge damping's power, implicit like the slide's
+            p_lat = p_lat + self.pc.drag_m * (om * om)
+        elif self.pc.drag_moment == "relative":
+            e = self.pc.relative_rotation(om)
+            p_lat = p_lat + self.pc.drag_rel * (e * e)
+        self.diss_lat_points += p_lat
+        p = float(p_lat.sum())
         if self.pc.gamma > 0:
             if self._fr is None:
                 self._fr = self._friction_rows()
@@ -620,7 +651,7 @@ class _Run:
 def simulate(problem, N: int, layout: str = "uniform", friction: str = "drag", c_lat: float = C_LAT,
              dt: float | None = None, t_end: float | None = None, snapshot_times=(), progress: bool = False, *,
              record_dt: float = RECORD_DT, contact_options: dict | None = None, rest_block: int | None = None,
-             stall_speed: float = STALL_SPEED) -> Trajectory:
+             stall_speed: float = STALL_SPEED, drag_moment: str = "none") -> Trajectory:
     """Simulate the chain of N links on the plane driven by problem.actuation (free path, Section 4).
 
     Parameters
@@ -645,6 +676,10 @@ def simulate(problem, N: int, layout: str = "uniform", friction: str = "drag", c
     stall_speed : the run stops as 'stalled' when s0' <= stall_speed [m/s] (default STALL_SPEED, 1e-6:
         the head-first motion (headfirst) has failed; the friction's relaxation in 2 dt makes a stop
         approach s0' = 0 within a few steps rather than cross it).
+    drag_moment : 'none' (default: the drag at the link centre only), 'link' (each link's rotation
+        also damped by the drag's moment c_lat l^3/12 about its centre, the drag spread along the
+        link) or 'relative' (only the rotation relative to the neighbours' mean, c_lat l^3/48); drag
+        model only (docs/free-path-limits.md).
 
     Returns
     -------
@@ -661,13 +696,14 @@ def simulate(problem, N: int, layout: str = "uniform", friction: str = "drag", c
     a link speed beyond SPEED_LIMIT, a joint gap beyond GAP_LIMIT ds or a broken energy balance.
     """
     return prepare(problem, N, layout, friction, c_lat, dt, t_end, snapshot_times, record_dt=record_dt,
-                   contact_options=contact_options, rest_block=rest_block, stall_speed=stall_speed).run(progress)
+                   contact_options=contact_options, rest_block=rest_block, stall_speed=stall_speed,
+                   drag_moment=drag_moment).run(progress)
 
 
 def prepare(problem, N: int, layout: str = "uniform", friction: str = "drag", c_lat: float = C_LAT,
             dt: float | None = None, t_end: float | None = None, snapshot_times=(), *,
             record_dt: float = RECORD_DT, contact_options: dict | None = None, rest_block: int | None = None,
-            stall_speed: float = STALL_SPEED) -> "_Run":
+            stall_speed: float = STALL_SPEED, drag_moment: str = "none") -> "_Run":
     """Validate the arguments of simulate(), build the model and put the chain in its initial state.
 
     Returns the run: run.pc is the PlaneChain (run.pc.model, run.pc.data the compiled MuJoCo model in
@@ -696,11 +732,15 @@ def prepare(problem, N: int, layout: str = "uniform", friction: str = "drag", c_
     # k^2 l^3/24, a gap the joint constraints would close violently in the first step)
     theta0, centre0, vc0, om0, _ = fit_on_path(problem.initial_path, chain.link_lengths, problem.s0_init,
                                                problem.s0dot_init)
-    pc = PlaneChain(chain, dt, friction, c_lat, co, frames=(theta0, centre0))
+    require(drag_moment in DRAG_MOMENTS and (drag_moment == "none" or friction == "drag"), "drag_moment",
+            drag_moment, "one of " + ", ".join(DRAG_MOMENTS) + " (other than 'none' only with friction='drag')")
+    pc = PlaneChain(chain, dt, friction, c_lat, co, frames=(theta0, centre0), drag_moment=drag_moment)
     params = {"friction": friction, "c_lat": float(c_lat), "contact_options": co, "rest_block": rest_block,
               "N": int(N), "layout": layout, "solver": solver_settings(friction)}
     run = _Run(problem, chain, pc, float(dt), float(t_end), float(record_dt), snapshot_times, rest_block,
                stall_speed, params)
+    if drag_moment != "none":
+        params["drag_moment"] = drag_moment
     pc.set_state(theta0, centre0, vc0, om0)
     pc.rest_angles_set(run.rest(0))
     pc.data.qvel[:] = _project_velocities(pc, theta0)
@@ -787,7 +827,8 @@ class MujocoOptions:
     skate per link); c_lat : lateral drag per unit length [N s/m^2]; record_dt : spacing of the time
     series [s]; contact_options : mapping for friction='contact' (mu, mu_lat, timeconst, solimp,
     skate_radius, skate_half_length, skate_tilt); rest_block : steps between exact evaluations of
-    alpha; stall_speed [m/s]."""
+    alpha; stall_speed [m/s]; drag_moment : 'none', 'link' or 'relative': the drag's moment about
+    the link centre (simulate(); drag model; docs/free-path-limits.md)."""
 
     friction: str = "drag"
     c_lat: float = C_LAT
@@ -795,11 +836,14 @@ class MujocoOptions:
     contact_options: object = None
     rest_block: int | None = None
     stall_speed: float = STALL_SPEED
+    drag_moment: str = "none"
 
     def __post_init__(self):
         require(self.friction in FRICTIONS, "friction", self.friction, "one of " + ", ".join(FRICTIONS))
         require(isinstance(self.c_lat, (int, float)) and math.isfinite(self.c_lat) and self.c_lat > 0, "c_lat",
                 self.c_lat, "a finite lateral drag per unit length > 0 N s/m^2")
+        require(self.drag_moment in DRAG_MOMENTS and (self.drag_moment == "none" or self.friction == "drag"),
+                "drag_moment", self.drag_moment, "one of " + ", ".join(DRAG_MOMENTS) + " (with friction='drag')")
 
 
 # the stated limit of the time step: the tail travels at most DT_TRAVEL x L per step at the launch

@@ -1,0 +1,179 @@
+"""Tests of the double-limit study (comparisons.limits, `activerod limits`) and of the MuJoCo chain's
+drag moment option: real MuJoCo runs at small N, short horizons; the full study is marked slow."""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+import numpy as np
+import pytest
+
+from activerod.comparisons import cli
+from activerod.comparisons.cmd_limits import add_command, format_limits
+from activerod.comparisons.limits import gap_rate, layer_width, limits_requirement, n_limit
+from activerod.comparisons.requirements import STATUSES
+from activerod.continuum.actuation import UserActuation
+from activerod.continuum.paths import Circle
+from activerod.continuum.problems import FreePathProblem
+from activerod.continuum.rod import Rod
+from activerod.multibody.mujoco_plane import simulate
+
+
+def _parse(argv):
+    p = argparse.ArgumentParser()
+    add_command(p.add_subparsers())
+    return p.parse_args(argv)
+
+
+@pytest.fixture(scope="module")
+def small_study(tmp_path_factory):
+    """serpentine, uniform, N = 16, 32 at c_lat = 1e4, 1e5 over 2 s (every chain stalls by then),
+    through the command with --out and --plot."""
+    d = tmp_path_factory.mktemp("limits")
+    args = _parse(["limits", "serpentine", "--links", "16", "32", "--c-lat", "1e4", "1e5", "--layout", "uniform",
+                   "--cache", str(d / "cache"), "--out", str(d / "out.json"), "--plot", str(d / "limits.png")])
+    assert args.func(args) == 0
+    return d, json.loads((d / "out.json").read_text())
+
+
+def test_small_study_every_chain_stalls_nearer_the_tail_free_continuum(small_study):
+    _, out = small_study
+    lay = out["cases"]["serpentine"]["layouts"]["uniform"]
+    assert lay["c_lats"] == [1e4, 1e5]
+    for c in lay["c_lats"]:
+        rows = lay["per_c_lat"][repr(c)]["rows"]
+        assert [r["N"] for r in rows] == [16, 32]
+        for r in rows:
+            # the alpha_act serpentine stalls within 2 s (the paper's continuum keeps s0 = V t)
+            assert r["status"] == "stalled" and 0.3 < r["stall_time"] < 2.0
+        # the sign of the gap: at N = 32 the chain is nearer the tail-free continuum than the paper's
+        r32 = rows[-1]
+        assert r32["s0_err_free"] < 0.6 * r32["s0_err_paper"]
+    # at N = 32 (ds = 41 mm, several layer widths) the stiffer drag stalls later: measured 1.16 s at
+    # c_lat = 1e4 against 1.37 s at 1e5 (docs/free-path-limits.md)
+    st = [lay["per_c_lat"][repr(c)]["rows"][-1]["stall_time"] for c in lay["c_lats"]]
+    assert st[1] > st[0] + 0.1
+
+
+def test_small_study_tail_layer_and_cost_are_recorded(small_study):
+    _, out = small_study
+    lay = out["cases"]["serpentine"]["layouts"]["uniform"]
+    for c in lay["c_lats"]:
+        for r in lay["per_c_lat"][repr(c)]["rows"]:
+            tl = r["tail_layer"]
+            assert 0 < tl["D_layer"] <= tl["D_total"] and tl["W_tail"] > 0
+            assert tl["ds_over_l"] == pytest.approx(1.3 / r["N"] / layer_width(out["cases"]["serpentine"]["params"], c))
+    assert set(out["cost"]["per_N"]) == {"16", "32"} and out["cost"]["per_N"]["32"]["runs"] == 2
+    # the end loads at 0.4 s, before every stall: both continua carry a positive tail-window
+    # resultant (their -H(0) included) and a negative head-window one
+    for c in lay["c_lats"]:
+        e = lay["per_c_lat"][repr(c)]["rows"][-1]["end_loads"]
+        assert e["t"] == pytest.approx(0.4)
+        for ref in ("paper", "tail_free"):
+            assert e[ref][0] > 0 > e[ref][1]
+        assert all(math.isfinite(x) for x in e["chain"])
+
+
+def test_small_study_requirement_has_the_report_schema(small_study):
+    d, out = small_study
+    req = out["requirement"]
+    assert set(req) >= {"statement", "status", "checks"} and req["status"] in STATUSES
+    for c in req["checks"]:
+        assert set(c) >= {"statement", "ran", "passed", "value", "detail", "needs"}
+        assert (c["passed"] is None) == (not c["ran"])
+    # closer to the tail-free continuum at both c_lat (the finest N stands in for the limit)
+    assert req["checks"][0]["ran"] and req["checks"][0]["passed"]
+    # two c_lat are too few for a rate: reported as not run, with what it needs
+    assert not req["checks"][1]["ran"] and "three c_lat" in req["checks"][1]["needs"]
+    assert (d / "limits.png").stat().st_size > 10_000
+    assert "N -> inf" in format_limits(out)
+
+
+def test_cached_study_reruns_nothing(small_study):
+    d, _ = small_study
+    args = _parse(["limits", "serpentine", "--links", "16", "32", "--c-lat", "1e4", "1e5", "--layout", "uniform",
+                   "--cache", str(d / "cache"), "--out", str(d / "again.json")])
+    assert args.func(args) == 0
+    assert json.loads((d / "again.json").read_text())["cost"]["cached"] == 4
+
+
+@pytest.mark.parametrize("argv, msg", [(["sinusoid-act"], "channel case"),
+                                       (["serpentine", "--links", "1"], "at least 2"),
+                                       (["serpentine", "--c-lat", "-1"], "finite drag")])
+def test_usage_errors_are_one_line(argv, msg):
+    args = _parse(["limits"] + argv)
+    with pytest.raises(cli.UsageError, match=msg):
+        args.func(args)
+
+
+def test_n_limit_richardson_and_gap_rate_on_known_sequences():
+    """Q(N) = 1 + 3 N^-2 extrapolates to 1 at order 2; a gap C (l/L)^1.5 fits q = 1.5."""
+    rows = [{"N": n, "s0_end": 1 + 3 / n ** 2, "stall_time": float("nan"), "s0_err_paper": 0.5 + 1 / n,
+             "s0_err_free": 2 / n} for n in (32, 64, 128)]
+    lim = n_limit(rows)
+    assert lim["limit"]["s0_end"]["value"] == pytest.approx(1.0, abs=1e-12)
+    assert lim["richardson"]["s0_end"]["order"] == pytest.approx(2.0)
+    assert lim["order_s0_err_free"]["order"] == pytest.approx(1.0)
+    assert gap_rate([0.1, 0.05, 0.02], [2 * x ** 1.5 for x in (0.1, 0.05, 0.02)])["rate"] == pytest.approx(1.5)
+    assert gap_rate([0.1], [1.0])["rate"] is None
+
+
+def test_requirement_fails_when_the_chain_is_nearer_the_paper():
+    summary = {"case": "x", "layouts": {"uniform": {"c_lats": [1e4, 1e5, 1e6], "gaps": {
+        "s0_err_paper": [0.1, 0.1, 0.1], "s0_err_free": [0.2, 0.05, 0.01]},
+        "rates": {"s0_err_free": gap_rate([3e-3, 1.5e-3, 7e-4], [0.2, 0.05, 0.01]),
+                  "s0_err_paper": gap_rate([3e-3, 1.5e-3, 7e-4], [0.1, 0.1, 0.1])}}}}
+    req = limits_requirement([summary])
+    assert req["status"] == "fail" and not req["checks"][0]["passed"] and req["checks"][1]["passed"]
+
+
+def test_drag_moment_dissipates_c_l3_over_12_omega_squared():
+    """A chain coasting around a circle turns each link at omega = V/R; the drag's moment about the
+    link centre, c_lat l^3/12 omega, adds up to sum(c_lat l^3/12) (V/R)^2 to the lateral dissipation
+    rate, and the energy balance (which counts it) still closes."""
+    R, V, t_end, c = 0.5, 1.0, 0.1, 100.0
+    rod = Rod(L=0.5, EJ=1e-3, rhoA=1.0, gamma=0.0)
+    act = UserActuation(lambda s, t: np.full_like(s, 1 / R), lambda s, t: np.zeros_like(s),
+                        lambda s, t: np.zeros_like(s), lambda s, t: np.zeros_like(s), name="constant")
+    prob = FreePathProblem(rod, Circle(R), act, s0dot_init=V, t_end=t_end)
+    runs = {dm: simulate(prob, 8, c_lat=c, dt=2.5e-4, drag_moment="link" if dm else "none", stall_speed=-1.0,
+                         snapshot_times=(0.05, 0.1))
+            for dm in (False, True)}
+    D = {dm: sum(r.diagnostics["lateral_dissipation_J"]) for dm, r in runs.items()}
+    l = rod.L / 8
+    uniform_turn = 8 * c * l ** 3 / 12 * (V / R) ** 2 * t_end
+    # the interior links turn at V/R (within 5 %); the free end links turn slower under the moment
+    # (measured 1.5 and 1.0 rad/s for the last two), so the added dissipation is below the estimate
+    a, b = runs[True].snapshots
+    omega = (b.link_angle - a.link_angle) / 0.05
+    assert np.allclose(omega[:6], V / R, rtol=0.05) and omega[-1] < 0.8 * V / R
+    assert 0.75 * uniform_turn < D[True] - D[False] < uniform_turn
+    # the balance closes only when the moment's dissipation is counted (it is 0.75 of the work
+    # that flowed at least): measured 7e-5
+    assert runs[True].diagnostics["energy_residual_rel"] < 1e-3
+    assert runs[True].params["drag_moment"] == "link" and "drag_moment" not in runs[False].params
+    # 'relative' charges only a link's rotation against its neighbours': a uniform turn costs
+    # (almost) nothing (measured 1.4e-4 of the estimate), where 'link' adds 0.75-1 of it
+    rel = simulate(prob, 8, c_lat=c, dt=2.5e-4, drag_moment="relative", stall_speed=-1.0)
+    assert abs(sum(rel.diagnostics["lateral_dissipation_J"]) - D[False]) < 0.01 * uniform_turn
+    assert rel.diagnostics["energy_residual_rel"] < 1e-3
+
+
+@pytest.mark.slow
+def test_full_double_limit_study(tmp_path):
+    """The whole study (both cases, both layouts, N = 32..512, c_lat = 1e3..1e6): the requirement is
+    checked at every c_lat and the rate fitted over four."""
+    from activerod.comparisons.limits import limits_section
+    sec = limits_section(tmp_path, "full", jobs=2)
+    assert sec["ran"] and (tmp_path / "limits.png").exists()
+    assert all(c["ran"] for c in sec["requirement"]["checks"])
+    assert sec["requirement"]["checks"][0]["passed"]
+    assert math.isfinite(sec["cost"]["wall"])
+
+
+def test_limits_section_outside_the_full_tier_says_what_it_needs(tmp_path):
+    from activerod.comparisons.limits import limits_section
+    sec = limits_section(tmp_path, "quick")
+    assert not sec["ran"] and sec["requirement"]["status"] == "not-checked"
+    assert sec["requirement"]["checks"][0]["needs"] == "needs the full tier"
