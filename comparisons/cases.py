@@ -368,6 +368,13 @@ _register(Case(
                      Check("head_path", "min", 0.01, at=(64,), layout="uniform", finding=True,
                            text="departure: at N = 64 the head strays more than 1 % of L from the created path "
                                 "(a free-path chain has no heading restoring force)"),
+                     # the heading is a neutral mode: the path's shape is the aligned distance
+                     Check("head_path_aligned", "shrinks",
+                           text="the head path's shape (after the best rigid alignment) approaches the "
+                                "continuum's with N"),
+                     Check("head_path_aligned", "min", 0.01, at=(64,), layout="uniform", finding=True,
+                           text="departure: at N = 64 the aligned head path is still more than 1 % of L from "
+                                "the continuum's over the period (1 % is reached near N = 128)"),
                      Check("force_weak_tail_free", "shrinks",
                            text="weak lateral-force error against the tail-free continuum shrinks with N"),
                      Check("force_weak", "min", 0.15, at=(64,), layout="uniform", finding=True,

@@ -58,6 +58,19 @@ def _head(run, ref):
     return M.head_path_error(run.traj.head, cp.point(xi), run.rod.L)
 
 
+def _head_shape(key):
+    """A head-path shape measure (comparisons.path_metrics) against the continuum head's path over
+    the same time, paired by arc length."""
+    def fn(run, ref):
+        if run.traj.head is None or len(run.traj.head) < 3:
+            return None
+        from .path_metrics import created_head_path, path_shape_metrics
+        head = np.asarray(run.traj.head)
+        q = created_head_path(ref, float(run.traj.time[-1]), start=head[0])
+        return path_shape_metrics(head, q, run.rod.L)[key]
+    return fn
+
+
 def _shape(run, ref):
     return M.shape_error(run.snaps, run.fields(ref), run.chain.node_s, run.rod.L)
 
@@ -127,6 +140,15 @@ _BASE = (
     Metric("head_path", "head off the created path / L", "max over the run of the distance of the chain's "
            "head from the continuum's created path, divided by L", "-", "small, shrinking with N",
            fn=_head, per_reference=True),
+    Metric("head_path_aligned", "head path after rigid alignment / L", "max distance between the chain head's "
+           "path and the continuum head's path over the same time, paired by arc length, after the best "
+           "rigid motion (rotation + translation, Procrustes) of the one onto the other, divided by L: the "
+           "path's shape, with the heading's neutral mode removed", "-", "small, shrinking with N",
+           fn=_head_shape("aligned_max"), per_reference=True, companion_of="head_path"),
+    Metric("head_drift", "head drift per distance", "least-squares slope of the unaligned paired distance "
+           "between the two head paths against the arc length travelled: the neutral mode's growth "
+           "(m of drift per m travelled)", "-", "small", group="quantity", fn=_head_shape("drift_rate"),
+           per_reference=True, companion_of="head_path"),
     Metric("force_weak", "weak lateral force", _WEAK + ", the continuum's end loads (point forces -H(0), "
            "+H(L), couples -M(0), +M(L)) included", "-", "small, shrinking with N", fn=_weak(True),
            per_reference=True),

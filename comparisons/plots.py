@@ -461,7 +461,8 @@ def plot_convergence(summary, file, metrics=None, study=None):
         return None
     ncol = min(2, len(names))
     nrow = int(math.ceil(len(names) / ncol))
-    fig, axes = new_figure(nrow, ncol, width=5.0 * ncol + 0.6, height=3.9 * nrow + 0.5)
+    # at least 8 in wide: the shared legend below the panels must fit a one-panel figure too
+    fig, axes = new_figure(nrow, ncol, width=max(5.0 * ncol + 0.6, 8.0), height=3.9 * nrow + 0.5)
     allN = sorted({int(n) for d in lays.values() for n in d["links"]})
     for ax, name in zip(axes.ravel(), names):
         twin = f"{name}_tail_free" if any(f"{name}_tail_free" in d["errors"] for d in lays.values()) else None
@@ -496,7 +497,8 @@ def plot_convergence(summary, file, metrics=None, study=None):
     for ax in axes.ravel()[:len(names)]:
         for hd, lb in zip(*ax.get_legend_handles_labels()):
             handles.setdefault(lb, hd)
-    fig.legend(list(handles.values()), list(handles), loc="outside lower center", ncols=3)
+    # a one-panel figure is narrow: two legend columns keep every entry inside it
+    fig.legend(list(handles.values()), list(handles), loc="outside lower center", ncols=3 if ncol > 1 else 2)
     fig.suptitle(f"{summary['case']} ({summary['engine']}, {summary['tier']} tier): errors against N")
     finish(fig, file)
     return caption(fig, f"Errors of the {summary['engine']} chains against N (log-log) for the metrics that "
