@@ -461,7 +461,7 @@ def budget_section(out_dir, tier: str = "quick", jobs: int = 1, cache: RunCache 
     return {"title": "Lateral-force budget", "tier": tier, "budgets": budgets, "sweep": sweep, "map": fmap,
             "map_points": [{"parameter": p[0], "value": p[1], "mu_lat": p[2], "links": p[3]} for p in points],
             "feasibility": feasibility(budgets, mu), "figures": figures, "dt_probe": probe, "wall": time.perf_counter() - t0,
-            "statements": statements(sweep, budgets, mu)}
+            "statements": statements(sweep, budgets, mu), "requirement": budget_requirement(sweep)}
 
 
 def statements(sweep: dict, budgets: dict, mu: float) -> list:
@@ -488,3 +488,36 @@ def statements(sweep: dict, budgets: dict, mu: float) -> list:
         out.append(f"The N = {finest} chain follows {sweep['case']} (aligned head path within 1 % of L) down to "
                    f"mu_lat/mu = {t['mu_lat'] / mu:.3g}, where the continuum asks {req['paper'] / mu:.3g}.")
     return out
+
+
+def budget_requirement(sweep: dict) -> dict:
+    """The slip threshold against the continuum's prediction, as a finding the report counts: at
+    every N the measured threshold (aligned head path at 1 % of L) lies below the paper's
+    mu_lat_required (the chain follows the path with less grip than the continuum's peak demand),
+    and it settles as N grows (the two finest N within 10 %)."""
+    from .requirements import requirement
+    per_n = {int(n): d for n, d in (sweep.get("per_n") or {}).items()}
+    req = (sweep.get("mu_lat_required") or {}).get("paper")
+    checks = []
+    for N in sorted(per_n):
+        t = per_n[N]["threshold"]["path_paper"]
+        ran = t.get("mu_lat") is not None and req is not None
+        checks.append({"statement": f"N = {N}: the chain follows the path below the continuum's required mu_lat",
+                       "ran": ran, "passed": (t["mu_lat"] < req) if ran else None,
+                       "value": t.get("ratio_paper"), "detail": (f"threshold {t['mu_lat']:.3g} = {t['ratio_paper']:.2f} x "
+                                                               f"the required {req:.3g}") if ran else t.get("kind", ""),
+                       "needs": None if ran else "a crossing within the swept mu_lat", "layout": "uniform",
+                       "kind": "threshold", "metric": "head_path_aligned", "finding": True, "goal": False})
+    fine = [per_n[N]["threshold"]["path_paper"].get("mu_lat") for N in sorted(per_n)[-2:]]
+    ran = len(fine) == 2 and all(v is not None for v in fine)
+    change = abs(fine[1] - fine[0]) / fine[1] if ran else None
+    checks.append({"statement": "the threshold settles with N (the two finest N within 10 %)", "ran": ran,
+                   "passed": (change <= 0.1) if ran else None, "value": change,
+                   "detail": f"relative change {change:.3g}" if ran else "",
+                   "needs": None if ran else "two N with a threshold", "layout": "uniform", "kind": "threshold",
+                   "metric": "head_path_aligned", "finding": True, "goal": False})
+    for c in checks:
+        c["text"] = c["statement"]
+    return requirement("Finding: the contact-model chain follows serpentine-bend's created path with less lateral "
+                       "friction than the continuum's peak demand max|f|/(rhoA g); the threshold settles as N grows.",
+                       checks, finding=True)

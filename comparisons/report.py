@@ -370,7 +370,7 @@ def validate(quick=False, out="report", jobs=2, cases=None, engines=None, schedu
     _assemble(doc, selected, tasks, done, idle, out_dir)
     doc.update(extra)
     statuses = doc.pop("statuses")
-    for key in ("free_path_limits",):
+    for key in ("lateral_force_budget", "free_path_limits"):
         req = (extra.get(key) or {}).get("requirement")
         if req:
             statuses.append(req["status"])

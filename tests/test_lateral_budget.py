@@ -107,3 +107,19 @@ def test_full_sweep_threshold_below_the_requirement_at_every_n():
     r = [sw["per_n"][N]["threshold"]["path_paper"]["ratio_paper"] for N in (32, 64, 128)]
     assert all(0.3 < x < 0.7 for x in r)
     assert abs(r[2] - r[1]) < abs(r[1] - r[0])
+
+
+def test_budget_requirement_counts_the_threshold_against_the_prediction():
+    """The finding passes when every N's threshold is below the continuum's requirement and the two
+    finest agree within 10 %; a threshold above the requirement fails it; no crossing is not run."""
+    from activerod.comparisons.budget import budget_requirement
+
+    def sweep(ts):
+        return {"mu_lat_required": {"paper": 0.74},
+                "per_n": {str(N): {"threshold": {"path_paper": {"mu_lat": t, "ratio_paper": None if t is None else t / 0.74,
+                                                                "kind": "crossing" if t else "below-sweep"}}}
+                          for N, t in ts.items()}}
+    assert budget_requirement(sweep({32: 0.31, 64: 0.38, 128: 0.40}))["status"] == "pass"
+    assert budget_requirement(sweep({32: 0.31, 64: 0.80, 128: 0.82}))["status"] == "fail"
+    assert budget_requirement(sweep({32: 0.31, 64: 0.30, 128: 0.45}))["status"] == "fail"     # not settled
+    assert budget_requirement(sweep({32: 0.31, 64: None}))["status"] == "partial"
