@@ -334,7 +334,8 @@ def cmd_sweep(args):
     _check_outputs(args, "out", "plot")
     ex = _executor(args)
     try:
-        results = run_specs(specs, _cache(args), ex, progress=True, desc="sweep")
+        # members of an engine that batches (mujoco-native) run as one rollout per chain size
+        results = run_specs(specs, _cache(args), ex, progress=True, desc="sweep", batch=True)
     finally:
         ex.close()
     table = [_sweep_row(case, engine, spec, sw, run_metrics(case, spec, res))

@@ -112,8 +112,39 @@ def _progress(total, desc, enabled):
     return tqdm(total=total, desc=desc, unit="run", file=sys.stderr, disable=not sys.stderr.isatty())
 
 
-def run_specs(specs: list, cache: RunCache, executor=None, progress: bool = False, desc="runs") -> list:
-    """Results for specs in order, from the cache where possible; new results are cached at once."""
+def _batched(specs: list, todo: list) -> tuple:
+    """Run the specs of engines that batch (Engine.batches), grouped by chain size, one call per
+    group of two or more; returns ({index: result}, the indices left for the executor). A group
+    whose batch raises goes back to the executor, run by run."""
+    from ..multibody.engine import get_engine
+    groups = {}
+    for i in todo:
+        sp = specs[i]
+        if get_engine(sp["engine"]).batches:
+            groups.setdefault((sp["engine"], sp["links"], sp["layout"]), []).append(i)
+    done = {}
+    for (engine, _, _), idx in groups.items():
+        if len(idx) < 2:
+            continue
+        t0, cpu0 = time.perf_counter(), time.process_time()
+        try:
+            cases = [get_case(specs[i]["case"]) for i in idx]
+            problems = [c.problem(specs[i]["overrides"], t_end=specs[i]["t_end"]) for c, i in zip(cases, idx)]
+            triples = [settings_of(specs[i]) for i in idx]
+            trajs = get_engine(engine).run_batch(problems, [t[1] for t in triples], [t[2] for t in triples])
+        except Exception:   # the batch as a whole failed: its runs go one by one, each with its own message
+            continue
+        wall, cpu = (time.perf_counter() - t0) / len(idx), (time.process_time() - cpu0) / len(idx)
+        for i, tr in zip(idx, trajs):
+            done[i] = {"status": tr.status, "message": tr.message, "trajectory": _thin(tr.to_dict()),
+                       "wall": wall, "cpu": cpu, "spec": specs[i], "batched": True}
+    return done, [i for i in todo if i not in done]
+
+
+def run_specs(specs: list, cache: RunCache, executor=None, progress: bool = False, desc="runs",
+              batch: bool = False) -> list:
+    """Results for specs in order, from the cache where possible; new results are cached at once.
+    batch=True runs the specs of engines that batch (a sweep at one N) as one call per chain size."""
     results = [None] * len(specs)
     todo = []
     for i, spec in enumerate(specs):
@@ -126,6 +157,14 @@ def run_specs(specs: list, cache: RunCache, executor=None, progress: bool = Fals
     bar = _progress(len(specs), desc, progress)
     if bar is not None:
         bar.update(len(specs) - len(todo))
+    if batch and todo:
+        done, todo = _batched(specs, todo)
+        for i, res in done.items():
+            res["cached"] = False
+            cache.put(run_key(specs[i]), res)
+            results[i] = res
+        if bar is not None:
+            bar.update(len(done))
     executor = executor or SerialExecutor()
     index = {id(specs[i]): i for i in todo}
     for spec, res in executor.map_unordered(execute_run, [specs[i] for i in todo]):

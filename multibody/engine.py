@@ -23,7 +23,10 @@ The contract, in order (scipy's OdeSolver is the model):
     (raising SimulationError, with the partial trajectory, on NaN or drift); a step-by-step engine
     makes it a multibody.driver.ChainDriver subclass (public step() over its _step_impl(), the
     records, snapshots, energy ledger and checks done once for every engine);
- 7. ``diagnostics(trajectory)`` -> :class:`Diagnostics`, the engine's own record under common names.
+ 7. ``diagnostics(trajectory)`` -> :class:`Diagnostics`, the engine's own record under common names;
+ 8. optionally ``batches = True`` and ``run_batch(problems, settings, options)``: several runs of one
+    chain size at once (a sweep over c_lat, EJ, ...), in one call; studies use it where the engine
+    offers it and fall back to one run each (the local pool or Dask) where it raises.
 SI units throughout.
 """
 from __future__ import annotations
@@ -162,6 +165,12 @@ class Engine:
         """prepare(...).run(): the Trajectory (SimulationError on failure)."""
         self.check(problem, settings, options)
         return self.prepare(problem, settings, options).run()
+
+    batches: ClassVar[bool] = False   # run_batch() is implemented
+
+    def run_batch(self, problems, settings, options) -> list:
+        """Trajectories of several runs of one chain size (lists of equal length), one call."""
+        raise NotImplementedError(f"engine {self.name!r} does not batch runs")
 
     def diagnostics(self, trajectory) -> Diagnostics:
         d = dict(trajectory.diagnostics or {})

@@ -144,6 +144,9 @@ def simulate(problem, N: int, layout: str = "uniform", c_lat: float = C_LAT, **k
     return prepare(problem, N, layout, c_lat, **kw).run()
 
 
+BATCH_THREADS = 2      # rollout threads of a batched sweep (the machine's cores)
+
+
 def run_batch(runs, nthread: int = 2) -> list:
     """Roll several prepared NativeRuns of one chain size out together through mujoco.rollout on
     `nthread` threads (their models may differ in parameters, e.g. c_lat); returns their
@@ -217,3 +220,17 @@ class NativeEngine(Engine):
 
     def diagnostics(self, trajectory) -> Diagnostics:
         return MujocoEngine().diagnostics(trajectory)
+
+    batches = True
+
+    def run_batch(self, problems, settings, options) -> list:
+        """One mujoco.rollout over the prepared runs (one chain size; c_lat, EJ, ... may differ)."""
+        runs = []
+        for pr, st, op in zip(problems, settings, options):
+            self.check(pr, st, op)
+            runs.append(self.prepare(pr, st, op))
+        trajs = run_batch(runs, nthread=BATCH_THREADS)
+        for tr in trajs:
+            tr.engine = self.name
+            tr.params = dict(tr.params, engine=self.name, batched=True)
+        return trajs
