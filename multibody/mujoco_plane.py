@@ -7,7 +7,6 @@ friction='contact', literal anisotropic Coulomb contact under gravity. SI units 
 from __future__ import annotations
 
 import math
-import sys
 import time as _time
 
 import numpy as np
@@ -17,6 +16,7 @@ from ..continuum.rod import G_ACCEL, require
 from .chain import build_chain
 from .mujoco_model import (FRICTION_TIMECONST, NOSLIP_ITERATIONS, SOLVER, add_keyframe, build_spec,  # noqa: F401
                            set_options, solver_settings)
+from .driver import ChainDriver, Drift, EnergyLedger
 from .record import Snapshot, SimulationError, Trajectory
 
 FRICTIONS = ("drag", "contact")      # MujocoEngine's friction models
@@ -321,15 +321,14 @@ def default_dt(chain, friction: str = "drag") -> float:
     return dt
 
 
-class _Run:
-    """State and records of one simulation; trajectory() builds the record at any point.
-
-    run() steps with _step_fast (drag model: the body frames re-aimed in their own coordinates) or
-    _step_generic (the contact model, and the drag model through world link variables: the
-    reference the fast step is tested against); the bookkeeping around them is shared."""
+class _ReplayRun:
+    """Records of the native chain's rolled-out states (multibody.mujoco_native replays them step by
+    step through _drive, _observe and trajectory): the native chain's own bookkeeping; the chains
+    MujocoEngine steps itself run through _Run, a ChainDriver."""
 
     def __init__(self, problem, chain, pc: PlaneChain, dt, t_end, record_dt, snapshot_times, rest_block,
                  stall_speed, params):
+        self._args = (problem, chain, pc, dt, t_end, record_dt, snapshot_times, rest_block, stall_speed, params)
         self.problem, self.chain, self.pc, self.dt = problem, chain, pc, dt
         self.t_end, self.params, self.stall_speed = t_end, params, float(stall_speed)
         self.nsteps = int(round(t_end / dt))
@@ -351,8 +350,6 @@ class _Run:
         self.step = 0
         self.stall_time = None
         self.diss_lat_points = np.zeros(chain.N)     # sum over steps of the lateral drag's power, per link
-        if pc.drag and pc.gamma > 0:
-            self._fr = None                          # the friction rows, known after the first step
 
     # ---- helpers ----
     def energy(self, theta, vc, omega, rest):
@@ -425,46 +422,14 @@ class _Run:
                           head=np.asarray(self.heads).reshape(-1, 2), slip=np.asarray(self.slips),
                           status=status, message=message)
 
+    def run(self, progress: bool = False, loop: str = "generic") -> Trajectory:
+        """The native model stepped by the Python loop (the rollout's reference): the same chain
+        and state through _Run."""
+        return _Run(*self._args).run(progress, loop)
+
     def fail(self, msg, t):
         partial = self.trajectory("failed", msg, _time.perf_counter() - self.wall0)
         raise SimulationError(msg, t=t, step=self.step, partial=partial)
-
-    # ---- the loop ----
-    def run(self, progress: bool = False, loop: str = "fast"):
-        """Integrate to t_end or the stall; loop 'fast' (drag model) or 'generic' (any model)."""
-        require(loop in ("fast", "generic"), "loop", loop, "'fast' or 'generic'")
-        self._start()
-        step = self._step_fast if (self.pc.drag and loop == "fast") else self._step_generic
-        bar = None
-        if progress and sys.stderr.isatty():
-            from tqdm import tqdm
-            bar = tqdm(total=self.nsteps, unit="step", desc=f"MuJoCo chain N={self.chain.N}", leave=False)
-        status, message = "completed", ""
-        dt, nsteps, rec_every, snap_steps, stall_speed = self.dt, self.nsteps, self.rec_every, self.snap_steps, \
-            self.stall_speed
-        self.wall0 = _time.perf_counter()
-        for n in range(1, nsteps + 1):
-            self.step = n
-            s0dot = step(n)
-            self.s0 += 0.5 * dt * (self.s0dot + s0dot)
-            self.s0dot = s0dot
-            stalled = s0dot <= stall_speed
-            rec = n % rec_every == 0 or n == nsteps or stalled
-            # a NaN reaches every link through the joints within a step: s0' shows it; the speeds
-            # and gaps are checked at the records
-            if rec or n in snap_steps or not math.isfinite(s0dot):
-                self._observe(n, rec)
-            if bar is not None and n % 500 == 0:
-                bar.update(500)
-            if stalled:
-                self.stall_time = n * dt
-                status = "stalled"
-                message = (f"s0' = {s0dot:.3g} m/s <= {stall_speed:g} m/s at t = {n * dt:.6g} s (step {n}): "
-                           f"the head-first motion (headfirst) failed")
-                break
-        if bar is not None:
-            bar.close()
-        return self.trajectory(status, message, _time.perf_counter() - self.wall0)
 
     def _start(self):
         th, cx, cy, vx, vy, om = self.pc.state()
@@ -486,85 +451,6 @@ class _Run:
         self.work_abs += abs(dw)
         self.rest_now = rest_new
         return rest_new
-
-    def _friction_rows(self):
-        """The frictionloss rows of the efc arrays, one per link in link order (drag model)."""
-        d, N, k = self.pc.data, self.chain.N, self.pc.k
-        rows = slice(d.ne, d.ne + d.nf)
-        if d.nf != N or not np.array_equal(d.efc_id[rows], np.arange(N) * k):
-            self.fail(f"MuJoCo chain: expected {N} axial friction rows, found {d.nf}", self.step * self.dt)
-        return rows
-
-    def _dissipate(self, v_ax_old):
-        """Add the step's drag and friction dissipation (drag model): c v_lat^2 with the lateral slide
-        speed after the step (the implicit damping's force), -F (v_ax_old + v_ax)/2 with the
-        frictionloss force F the step applied (its work on the step's mean axial speed)."""
-        V, d = self.pc.V, self.pc.data
-        v_lat, om = V[:, 1], V[:, -1]
-        p_lat = self.pc.drag_c * (v_lat * v_lat)
-        if self.pc.drag_moment == "link":       # the hinge damping's power, implicit like the slide's
-            p_lat = p_lat + self.pc.drag_m * (om * om)
-        elif self.pc.drag_moment == "relative":
-            e = self.pc.relative_rotation(om)
-            p_lat = p_lat + self.pc.drag_rel * (e * e)
-        self.diss_lat_points += p_lat
-        p = float(p_lat.sum())
-        if self.pc.gamma > 0:
-            if self._fr is None:
-                self._fr = self._friction_rows()
-            p -= 0.5 * float(np.dot(d.efc_force[self._fr], V[:, 0] + v_ax_old))
-        self.diss += self.dt * p
-
-    def _step_fast(self, n):
-        """One step of the drag model in the body frames' coordinates; returns s0'."""
-        pc, dt = self.pc, self.dt
-        Q, V = pc.Q, pc.V
-        h = Q[:, -1]
-        phi = pc.phi
-        rest = self._drive(n, phi + h)
-        # re-aim the body frames at the drag heading theta + omega dt/2 (a frame frozen at the step's
-        # start lags the rotation by omega dt: docs/chains-free-path.md); coordinates turn by -delta
-        delta = h + (0.5 * dt) * V[:, -1]
-        rot = np.exp(-1j * delta)
-        zq = (Q[:, 0] + 1j * Q[:, 1]) * rot
-        zv = (V[:, 0] + 1j * V[:, 1]) * rot
-        Q[:, 0], Q[:, 1] = zq.real, zq.imag
-        V[:, 0], V[:, 1] = zv.real, zv.imag
-        h -= delta
-        phi = pc.phi = phi + delta
-        zh = np.exp(0.5j * phi)
-        pc._quat[:, 0], pc._quat[:, 3] = zh.real, zh.imag
-        pc._lengthspring[:] = (rest - (phi[1:] - phi[:-1]))[:, None]
-        if n in self.snap_steps:
-            self._v_old = np.stack([np.cos(phi) * zv.real - np.sin(phi) * zv.imag,
-                                    np.sin(phi) * zv.real + np.cos(phi) * zv.imag], axis=1)
-        v_ax_old = zv.real
-        t_a = _time.perf_counter()
-        mujoco.mj_step(pc.model, pc.data)
-        self.mj_step_time += _time.perf_counter() - t_a
-        self._dissipate(v_ax_old)
-        h0 = float(h[0])
-        return math.cos(h0) * float(V[0, 0]) + math.sin(h0) * float(V[0, 1])
-
-    def _step_generic(self, n):
-        """One step through world link variables: the drag model re-aimed by PlaneChain.aim, the
-        contact model with its body frames fixed; returns s0'."""
-        pc, dt = self.pc, self.dt
-        th, cx, cy, vx, vy, om = pc.state()
-        rest = self._drive(n, th)
-        if pc.drag:
-            pc.aim(th, cx, cy, vx, vy, om, th + (0.5 * dt) * om)
-        pc.rest_angles_set(rest)
-        if n in self.snap_steps:
-            self._v_old, self._th_start = np.stack([vx, vy], axis=1), th
-        v_ax_old = pc.V[:, 0].copy()
-        t_a = _time.perf_counter()
-        mujoco.mj_step(pc.model, pc.data)
-        self.mj_step_time += _time.perf_counter() - t_a
-        if pc.drag:
-            self._dissipate(v_ax_old)
-        th, cx, cy, vx, vy, om = pc.state()
-        return float(vx[0] * math.cos(th[0]) + vy[0] * math.sin(th[0]))
 
     def _observe(self, n, rec):
         """Checks, snapshot and record after step n (world quantities are formed only here)."""
@@ -648,6 +534,322 @@ class _Run:
 
 
 
+_HEADFIRST = ": the head-first motion (headfirst) failed"
+
+
+class _Ledger(EnergyLedger):
+    """The chain's energy balance E - E0 - W + D against the energy that flowed: the residual over
+    max(int |dW| + |D| + E_kin(0), (1/2) sum c_j rest_j^2), the drive's own scale when it is
+    quasi-static. W (and, drag model, D) are accumulated by the step into .work, .dissipation; the
+    fixed-frame models (contact) take D from the balance, which leaves nothing to check there."""
+
+    def __init__(self, joint_c, checked: bool):
+        super().__init__()
+        self.joint_c, self.checked = joint_c, checked
+        self.work_abs = self.Ek0 = self.scale_now = self.scale_max = 0.0
+        self.W, self.D, self.resid = [], [], []
+
+    def sample(self, t: float, T: float, U: float, g=None, rest=None, P=None) -> None:
+        """T, U at t; rest: the rest angles in force (the drive's scale); g, P unused."""
+        T, U = float(T), float(U)
+        if self.E0 is None:
+            self.E0, self.Ek0 = T + U, T
+        e = T + U - self.E0
+        if not self.checked:
+            self.dissipation = self.work - e
+        self.T, self.U = T, U
+        self.times.append(t)
+        self.errors.append(e)           # E - E0 (the balance adds W and D)
+        self.W.append(self.work)
+        self.D.append(self.dissipation)
+        self.resid.append(e - self.work + self.dissipation)
+        if self.checked and len(self.times) > 1:
+            u_rest = 0.5 * float(np.dot(self.joint_c, rest * rest))
+            self.scale_now = max(self.work_abs + abs(self.dissipation) + self.Ek0, u_rest)
+            self.scale_max = max(self.scale_max, self.scale_now)
+
+    def drift(self, dt: float):
+        """The last sample's residual relative to its scale (Drift, bound ENERGY_LIMIT)."""
+        r, sc = abs(self.resid[-1]), self.scale_now
+        return Drift("energy_residual_check", r / sc if sc > 0 else 0.0, ENERGY_LIMIT,
+                     lambda: f"the energy balance |E - E0 - W + D| = {r:.3g} J over the energy scale "
+                             f"{sc:.3g} J (the time step dt = {dt:g} s is probably too large)")
+
+    def diagnostics(self, keep: int = 1000) -> dict:
+        resid = np.asarray(self.resid, dtype=float)
+        rel = (float(np.max(np.abs(resid)) / self.scale_max) if self.scale_max > 0
+               else (0.0 if self.checked else float("nan")))
+        return {"energy_balance": rel, "energy_residual_rel": rel, "energy_scale": float(self.scale_max),
+                "energy": {"t": list(self.times), "E_minus_E0": [float(e) for e in self.errors],
+                           "actuation_work": list(self.W), "dissipation": list(self.D),
+                           "residual": resid.tolist()},
+                "kinetic_energy": self.T, "bending_energy": self.U,
+                "work_actuation": float(self.work), "friction_dissipation": float(self.dissipation)}
+
+
+class _Run(ChainDriver):
+    """One simulation of the drag or contact chain on the ChainDriver (records, snapshots, energy
+    ledger, stall, drift checks, progress, partial trajectory); the MuJoCo work is in the hooks.
+
+    _step_impl steps with _step_fast (drag model: the body frames re-aimed in their own coordinates)
+    or _step_generic (the contact model, and the drag model through world link variables: the
+    reference the fast step is tested against). Records, energy samples and checks at record_dt
+    (and the checks at snapshots); a snapshot holds one step's shape and forces, the first step's
+    for t = 0 (the state at t = 0 carries no applied force yet)."""
+
+    engine = "mujoco"
+    records_slip = True
+    contact_forces = _ReplayRun.contact_forces      # the same physics as the native replay's
+
+    def __init__(self, problem, chain, pc: PlaneChain, dt, t_end, record_dt, snapshot_times, rest_block,
+                 stall_speed, params):
+        for ts in snapshot_times:
+            require(math.isfinite(ts) and 0 <= ts <= t_end + 0.5 * dt, "snapshot_times", ts,
+                    f"times within [0, t_end = {t_end:g}] s")
+        rec = max(1, int(round(record_dt / dt)))
+        super().__init__(chain, dt, t_end, s0_init=problem.s0_init, s0dot_init=problem.s0dot_init,
+                         record_dt=record_dt, snapshot_times=snapshot_times, force_window=0.0,
+                         first_force_step=1, first_shape_step=1, energy_dt=rec * dt, check_every=rec,
+                         stall_speed=float(stall_speed), label=f"MuJoCo chain N={chain.N}")
+        self.problem, self.pc, self.params = problem, pc, params
+        if rest_block is None:
+            rest_block = max(1, int(round(REST_DT / dt)))
+        self.rest = RestAngles(chain, problem.actuation, dt, rest_block)
+        self.energy = _Ledger(pc.joint_c, pc.drag)
+        self.mj_step_time = 0.0
+        self.balance = {}                            # step -> momentum residual of its snapshot forces
+        self.diss_lat_points = np.zeros(chain.N)     # sum over steps of the lateral drag's power, per link
+        self._fr = None                              # the friction rows, known after the first step
+        self._wn = -1
+        self._stepper = self._step_fast if pc.drag else self._step_generic
+        self._speed_cap = SPEED_LIMIT * max(problem.s0dot_init, 1.0)
+
+    def run(self, progress: bool = False, loop: str = "fast") -> Trajectory:
+        """Integrate to t_end or the stall; loop 'fast' (drag model) or 'generic' (any model)."""
+        require(loop in ("fast", "generic"), "loop", loop, "'fast' or 'generic'")
+        self.progress = progress
+        self._stepper = self._step_fast if (self.pc.drag and loop == "fast") else self._step_generic
+        return super().run()
+
+    def trajectory(self) -> Trajectory:
+        tr = super().trajectory()
+        # the snapshots at the times asked for (the t = 0 one holds the first step's shape)
+        items = [it for it in self.plan.items if it["shape"] is not None]
+        for snap, it in zip(tr.snapshots, items):
+            snap.t = it["t"]
+        return tr
+
+    # ---- hooks ----
+    def _world(self):
+        """theta, centre (N, 2), vx, vy, omega at step n (formed once per step, when needed)."""
+        if self._wn != self.n:
+            th, cx, cy, vx, vy, om = self.pc.state()
+            self._w = th, np.stack([cx, cy], axis=1), vx, vy, om
+            self._wn = self.n
+        return self._w
+
+    def _observe(self) -> float:
+        if self.n == 0:
+            th, _, vx, vy, _ = self._world()
+            self.rest_now = self.rest(0)
+            self.s0 = float(self.problem.s0_init)
+            self.s0dot = float(vx[0] * math.cos(th[0]) + vy[0] * math.sin(th[0]))
+        elif not math.isfinite(self.s0dot):
+            self._run_checks()       # a NaN reaches every link through the joints within a step
+        return self.s0
+
+    def _s0_dot(self) -> float:
+        return self.s0dot
+
+    def _head(self):
+        th, centre, *_ = self._world()
+        head = centre[-1] + 0.5 * self.pc.l[-1] * np.array([np.cos(th[-1]), np.sin(th[-1])])
+        return float(head[0]), float(head[1])
+
+    def _slip(self) -> float:
+        if self.pc.drag and self.n > 0:   # the lateral speed the drag acted on (its frame), over the axial speed
+            V = self.pc.V
+            return float(np.max(np.abs(V[:, 1]) / np.maximum(np.abs(V[:, 0]), 1e-12)))
+        th, _, vx, vy, _ = self._world()
+        c, s = np.cos(th), np.sin(th)
+        return float(np.max(np.abs(vy * c - vx * s) / np.maximum(np.abs(vx * c + vy * s), 1e-12)))
+
+    def _energy(self):
+        th, _, vx, vy, om = self._world()
+        pc = self.pc
+        vc = np.stack([vx, vy], axis=1)
+        ke = 0.5 * float(np.dot(pc.m, np.einsum("ij,ij->i", vc, vc)) + np.dot(pc.I, om * om))
+        dth = np.diff(th) - self.rest_now
+        return ke, 0.5 * float(np.dot(pc.joint_c, dth * dth)), None, self.rest_now, None
+
+    def _forces(self) -> dict:
+        """The step's forces: f_link [N/m] the environment's lateral force (drag or contacts), the
+        tension [N] from each link's momentum balance; its residual at the free head is kept."""
+        pc, N = self.pc, self.chain.N
+        th, centre, vx, vy, _ = self._world()
+        self._run_checks()            # the speeds and gaps are checked at the snapshots too
+        if pc.drag:     # along the frames of this step: -c v_lat b + F_friction t
+            c_, s_ = np.cos(pc.phi), np.sin(pc.phi)
+            f_l = pc.drag_c * pc.V[:, 1]
+            F_fr = pc.friction_force()
+            F_ext = np.stack([f_l * s_ + F_fr * c_, -f_l * c_ + F_fr * s_], axis=1)
+        else:
+            b = np.stack([-np.sin(self._th_start), np.cos(self._th_start)], axis=1)
+            F_ext, f_l = self.contact_forces(b)
+            if pc.friction == "native":     # the lateral drag actuators: -c v_lat b, v_lat after the step
+                f_d = pc.drag_c * (vy * b[:, 1] + vx * b[:, 0])
+                F_ext -= f_d[:, None] * b
+                f_l = f_l + f_d
+        acc = (np.stack([vx, vy], axis=1) - self._v_old) / self.dt
+        P = np.zeros((N + 1, 2))
+        P[1:] = np.cumsum(F_ext - pc.m[:, None] * acc, axis=0)   # force on link i from link i-1
+        tt = np.stack([np.cos(th), np.sin(th)], axis=1)
+        # what the head end is left with: zero if the extracted forces are the ones applied
+        self.balance[self.n] = float(np.linalg.norm(P[-1]))
+        return {"f_link": f_l / pc.l, "tension": -0.5 * np.einsum("ij,ij->i", P[:-1] + P[1:], tt)}
+
+    def _shape(self) -> dict:
+        th, centre, *_ = self._world()
+        nd = self.pc.nodes(th, centre)
+        return {"x": nd[:, 0].copy(), "y": nd[:, 1].copy(), "link_angle": th.copy()}
+
+    def _check(self):
+        """Blow-up checks: link speeds, joint gaps, (drag model) the energy balance."""
+        th, centre, vx, vy, _ = self._world()
+        l, dt = self.pc.l, self.dt
+        vmax = max(float(np.max(np.abs(vx))), float(np.max(np.abs(vy))))
+        tt = np.stack([np.cos(th), np.sin(th)], axis=1)
+        gaps = (centre[:-1] + 0.5 * l[:-1, None] * tt[:-1]) - (centre[1:] - 0.5 * l[1:, None] * tt[1:])
+        gap = float(np.sqrt(np.max(np.einsum("ij,ij->i", gaps, gaps))))
+        drifts = [Drift("link_speed", vmax, self._speed_cap,
+                        f"the largest link speed [m/s] (blew up: the time step dt = {dt:g} s is probably too large)")]
+        if self.n > 0:    # the gaps the steps leave (the start's is the placement's: the contact file's decimals)
+            drifts.append(Drift("max_joint_gap", gap, GAP_LIMIT * self.chain.ds_min,
+                                f"the largest joint gap [m] (came apart: dt = {dt:g} s too large for the "
+                                "joint constraints?)"))
+        if self.pc.drag:
+            drifts.append(self.energy.drift(dt))
+        return np.array([self.s0, vmax]), drifts
+
+    def _step_impl(self) -> None:
+        s0dot = self._stepper(self.n + 1)
+        self.s0 += 0.5 * self.dt * (self.s0dot + s0dot)
+        self.s0dot = s0dot
+
+    def _params(self) -> dict:
+        return dict(self.params)
+
+    def _diagnostics(self) -> dict:
+        wall = self.wall_seconds
+        items = [it for it in self.plan.items if it["shape"] is not None]
+        return {"momentum_residual_N": [self.balance[it["n"]] for it in items if it["n"] in self.balance],
+                "max_joint_gap_m": float(self.drift_max.get("max_joint_gap", 0.0)),
+                "lateral_dissipation_J": (self.diss_lat_points * self.dt).tolist(),
+                "stall_time": self.t if self.status == "stalled" else None,
+                "wall_time_s": wall, "steps_per_s": self.n / wall if wall > 0 else float("nan"),
+                # time inside mujoco.mj_step: the bare engine rate of this run
+                "mj_step_s": self.mj_step_time, "mujoco": mujoco.__version__,
+                "solver": solver_settings(self.pc.friction),
+                "mujoco_warnings": {mujoco.mjtWarning(i).name: int(w.number)
+                                    for i, w in enumerate(self.pc.data.warning) if w.number}}
+
+    def _close(self):
+        super()._close()
+        if self.status == "stalled":
+            self.message += _HEADFIRST
+
+    # ---- the MuJoCo step ----
+    def _drive(self, n, th):
+        """The rest angles of step n, and the elastic energy the drive adds by moving them at fixed
+        shape: U(theta_n, r_n+1) - U(theta_n, r_n) = sum c (r_n - r_n+1)(dtheta - (r_n + r_n+1)/2)."""
+        rest, rest_new = self.rest_now, self.rest(n)
+        dw = float(np.dot(self.pc.joint_c * (rest - rest_new), (th[1:] - th[:-1]) - 0.5 * (rest + rest_new)))
+        en = self.energy
+        en.work += dw
+        en.work_abs += abs(dw)
+        self.rest_now = rest_new
+        return rest_new
+
+    def _friction_rows(self):
+        """The frictionloss rows of the efc arrays, one per link in link order (drag model)."""
+        d, N, k = self.pc.data, self.chain.N, self.pc.k
+        rows = slice(d.ne, d.ne + d.nf)
+        if d.nf != N or not np.array_equal(d.efc_id[rows], np.arange(N) * k):
+            raise SimulationError(f"MuJoCo chain: expected {N} axial friction rows, found {d.nf}")
+        return rows
+
+    def _dissipate(self, v_ax_old):
+        """Add the step's drag and friction dissipation (drag model): c v_lat^2 with the lateral slide
+        speed after the step (the implicit damping's force), -F (v_ax_old + v_ax)/2 with the
+        frictionloss force F the step applied (its work on the step's mean axial speed)."""
+        V, d = self.pc.V, self.pc.data
+        v_lat, om = V[:, 1], V[:, -1]
+        p_lat = self.pc.drag_c * (v_lat * v_lat)
+        if self.pc.drag_moment == "link":       # the hinge damping's power, implicit like the slide's
+            p_lat = p_lat + self.pc.drag_m * (om * om)
+        elif self.pc.drag_moment == "relative":
+            e = self.pc.relative_rotation(om)
+            p_lat = p_lat + self.pc.drag_rel * (e * e)
+        self.diss_lat_points += p_lat
+        p = float(p_lat.sum())
+        if self.pc.gamma > 0:
+            if self._fr is None:
+                self._fr = self._friction_rows()
+            p -= 0.5 * float(np.dot(d.efc_force[self._fr], V[:, 0] + v_ax_old))
+        self.energy.dissipation += self.dt * p
+
+    def _step_fast(self, n):
+        """Step n of the drag model in the body frames' coordinates; returns s0'."""
+        pc, dt = self.pc, self.dt
+        Q, V = pc.Q, pc.V
+        h = Q[:, -1]
+        phi = pc.phi
+        rest = self._drive(n, phi + h)
+        # re-aim the body frames at the drag heading theta + omega dt/2 (a frame frozen at the step's
+        # start lags the rotation by omega dt: docs/chains-free-path.md); coordinates turn by -delta
+        delta = h + (0.5 * dt) * V[:, -1]
+        rot = np.exp(-1j * delta)
+        zq = (Q[:, 0] + 1j * Q[:, 1]) * rot
+        zv = (V[:, 0] + 1j * V[:, 1]) * rot
+        Q[:, 0], Q[:, 1] = zq.real, zq.imag
+        V[:, 0], V[:, 1] = zv.real, zv.imag
+        h -= delta
+        phi = pc.phi = phi + delta
+        zh = np.exp(0.5j * phi)
+        pc._quat[:, 0], pc._quat[:, 3] = zh.real, zh.imag
+        pc._lengthspring[:] = (rest - (phi[1:] - phi[:-1]))[:, None]
+        if n in self.force_steps:
+            self._v_old = np.stack([np.cos(phi) * zv.real - np.sin(phi) * zv.imag,
+                                    np.sin(phi) * zv.real + np.cos(phi) * zv.imag], axis=1)
+        v_ax_old = zv.real
+        t_a = _time.perf_counter()
+        mujoco.mj_step(pc.model, pc.data)
+        self.mj_step_time += _time.perf_counter() - t_a
+        self._dissipate(v_ax_old)
+        h0 = float(h[0])
+        return math.cos(h0) * float(V[0, 0]) + math.sin(h0) * float(V[0, 1])
+
+    def _step_generic(self, n):
+        """Step n through world link variables: the drag model re-aimed by PlaneChain.aim, the
+        contact model with its body frames fixed; returns s0'."""
+        pc, dt = self.pc, self.dt
+        th, cx, cy, vx, vy, om = pc.state()
+        rest = self._drive(n, th)
+        if pc.drag:
+            pc.aim(th, cx, cy, vx, vy, om, th + (0.5 * dt) * om)
+        pc.rest_angles_set(rest)
+        if n in self.force_steps:
+            self._v_old, self._th_start = np.stack([vx, vy], axis=1), th
+        v_ax_old = pc.V[:, 0].copy()
+        t_a = _time.perf_counter()
+        mujoco.mj_step(pc.model, pc.data)
+        self.mj_step_time += _time.perf_counter() - t_a
+        if pc.drag:
+            self._dissipate(v_ax_old)
+        th, cx, cy, vx, vy, om = pc.state()
+        return float(vx[0] * math.cos(th[0]) + vy[0] * math.sin(th[0]))
+
+
 def simulate(problem, N: int, layout: str = "uniform", friction: str = "drag", c_lat: float = C_LAT,
              dt: float | None = None, t_end: float | None = None, snapshot_times=(), progress: bool = False, *,
              record_dt: float = RECORD_DT, contact_options: dict | None = None, rest_block: int | None = None,
@@ -706,9 +908,11 @@ def prepare(problem, N: int, layout: str = "uniform", friction: str = "drag", c_
             stall_speed: float = STALL_SPEED, drag_moment: str = "none") -> "_Run":
     """Validate the arguments of simulate(), build the model and put the chain in its initial state.
 
-    Returns the run: run.pc is the PlaneChain (run.pc.model, run.pc.data the compiled MuJoCo model in
-    the initial state), run.run(progress) integrates and returns the Trajectory. simulate() is
-    prepare(...).run(progress); benchmarks time run.pc's bare mj_step against run.run.
+    Returns the run (a multibody.driver.ChainDriver; friction 'native': the rollout's replay, whose
+    run() is the Python loop): run.pc is the PlaneChain (run.pc.model, run.pc.data the compiled MuJoCo
+    model in the initial state), run.run(progress) integrates and returns the Trajectory, run.step()
+    advances one step. simulate() is prepare(...).run(progress); benchmarks time run.pc's bare
+    mj_step against run.run.
     """
     require(getattr(problem, "kind", None) == "free-path", "problem", type(problem).__name__,
             "a continuum.problems.FreePathProblem")
@@ -737,8 +941,10 @@ def prepare(problem, N: int, layout: str = "uniform", friction: str = "drag", c_
     pc = PlaneChain(chain, dt, friction, c_lat, co, frames=(theta0, centre0), drag_moment=drag_moment)
     params = {"friction": friction, "c_lat": float(c_lat), "contact_options": co, "rest_block": rest_block,
               "N": int(N), "layout": layout, "solver": solver_settings(friction)}
-    run = _Run(problem, chain, pc, float(dt), float(t_end), float(record_dt), snapshot_times, rest_block,
-               stall_speed, params)
+    # the native chain's rolled-out states are replayed through _ReplayRun (multibody.mujoco_native)
+    cls = _ReplayRun if friction == "native" else _Run
+    run = cls(problem, chain, pc, float(dt), float(t_end), float(record_dt), snapshot_times, rest_block,
+              stall_speed, params)
     if drag_moment != "none":
         params["drag_moment"] = drag_moment
     pc.set_state(theta0, centre0, vc0, om0)
@@ -894,9 +1100,11 @@ class MujocoEngine(_Engine):
 
     def diagnostics(self, trajectory) -> _Diagnostics:
         d = dict(trajectory.diagnostics or {})
-        return _Diagnostics(energy_balance=float(d.get("energy_residual_rel", math.nan)),
-                            max_joint_gap=float(d.get("max_joint_gap_m", math.nan)),
-                            wall_seconds=float(d.get("wall_time_s", math.nan)), steps=int(d.get("steps", 0)),
+        # the driver's names (ChainDriver), else the native replay's (_ReplayRun)
+        return _Diagnostics(energy_balance=float(d.get("energy_balance", d.get("energy_residual_rel", math.nan))),
+                            max_joint_gap=float(d.get("max_joint_gap", d.get("max_joint_gap_m", math.nan))),
+                            wall_seconds=float(d.get("wall_seconds", d.get("wall_time_s", math.nan))),
+                            steps=int(d.get("steps", 0)),
                             stall_time=d.get("stall_time"), extra=d)
 
 

@@ -238,3 +238,36 @@ def test_serpentine_stalls_while_serpentine_bend_does_not():
     assert out["act"].status == "stalled" and out["act"].time[-1] < 2.0
     assert out["bend"].status == "completed"
     assert np.max(np.abs(out["bend"].s0 - 0.1 * out["bend"].time)) < 0.02
+
+
+def test_step_by_step_is_the_run_and_partial_records_are_running():
+    """The run is a ChainDriver: step() by step() gives the run()'s trajectory bit for bit, and the
+    record taken part-way has status 'running' and the records so far."""
+    prob = _circle_problem(t_end=0.05, gamma=0.05)
+    whole = prepare(prob, 8, snapshot_times=(0.02,), record_dt=0.005).run()
+    run = prepare(prob, 8, snapshot_times=(0.02,), record_dt=0.005)
+    for _ in range(21):            # t_0, then 20 steps: to t = 0.02 s
+        assert run.step()
+    mid = run.trajectory()
+    assert mid.status == "running" and mid.time[-1] == pytest.approx(0.02) and len(mid.snapshots) == 1
+    while run.step():
+        pass
+    tr = run.trajectory()
+    assert tr.status == whole.status == "completed"
+    assert np.array_equal(tr.s0, whole.s0) and np.array_equal(tr.head, whole.head)
+    assert np.array_equal(tr.snapshots[0].f_link, whole.snapshots[0].f_link)
+    assert tr.diagnostics["energy_residual_rel"] == whole.diagnostics["energy_residual_rel"]
+
+
+def test_engine_diagnostics_are_the_drivers():
+    """MujocoEngine.diagnostics reads the driver's energy balance, joint gap, cost and stall time."""
+    from activerod.multibody.engine import RunSettings
+    eng = get_engine("mujoco")
+    rod = Rod(L=0.5, EJ=1e-3, rhoA=1.0, gamma=0.5)
+    prob = FreePathProblem(rod, Straight(), Zero(), s0dot_init=0.05, t_end=1.0)     # a Coulomb stop
+    tr = eng.run(prob, RunSettings(N=8, layout="uniform"), eng.options())
+    d, diag = tr.diagnostics, eng.diagnostics(tr)
+    assert tr.status == "stalled" and diag.stall_time == d["stall_time"] == tr.time[-1]
+    assert diag.energy_balance == d["energy_balance"] == d["energy_residual_rel"] < 1e-12
+    assert 0 < diag.max_joint_gap == d["max_joint_gap"] == d["max_joint_gap_m"]
+    assert diag.steps == d["steps"] == round(tr.time[-1] / tr.dt) and diag.wall_seconds == d["wall_seconds"] > 0
