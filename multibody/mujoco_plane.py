@@ -460,18 +460,7 @@ class _ReplayRun:
         self._check_state(th, centre, vx, vy, t_new)
         V = pc.V
         if n in self.snap_steps:
-            if pc.drag:     # along the frames of this step: -c v_lat b + F_friction t
-                c_, s_ = np.cos(pc.phi), np.sin(pc.phi)
-                f_l = pc.drag_c * V[:, 1]
-                F_fr = pc.friction_force()
-                F_ext = np.stack([f_l * s_ + F_fr * c_, -f_l * c_ + F_fr * s_], axis=1)
-            else:
-                b = np.stack([-np.sin(self._th_start), np.cos(self._th_start)], axis=1)
-                F_ext, f_l = self.contact_forces(b)
-                if pc.friction == "native":     # the lateral drag actuators: -c v_lat b, v_lat after the step
-                    f_d = pc.drag_c * (vy * b[:, 1] + vx * b[:, 0])
-                    F_ext -= f_d[:, None] * b
-                    f_l = f_l + f_d
+            F_ext, f_l = _environment_forces(self, vx, vy)
             acc = (np.stack([vx, vy], axis=1) - self._v_old) / dt
             for ts in self.snap_steps[n]:
                 self.snapshot(ts, th, centre, f_l / pc.l, F_ext, acc)
@@ -532,6 +521,25 @@ class _ReplayRun:
             F[i] += sign * fw[:2]
         return F, -np.einsum("ij,ij->i", F, b_old)
 
+
+
+def _environment_forces(run, vx, vy):
+    """Force of the environment on each link during the last step (N, 2) and the lateral force
+    numerator f l (N,): drag model along the step's frames, -c v_lat b + F_friction t; contact (and
+    native) models from the contacts, plus the native lateral drag actuators' -c v_lat b."""
+    pc = run.pc
+    if pc.drag:
+        c_, s_ = np.cos(pc.phi), np.sin(pc.phi)
+        f_l = pc.drag_c * pc.V[:, 1]
+        F_fr = pc.friction_force()
+        return np.stack([f_l * s_ + F_fr * c_, -f_l * c_ + F_fr * s_], axis=1), f_l
+    b = np.stack([-np.sin(run._th_start), np.cos(run._th_start)], axis=1)
+    F_ext, f_l = run.contact_forces(b)
+    if pc.friction == "native":     # v_lat after the step
+        f_d = pc.drag_c * (vy * b[:, 1] + vx * b[:, 0])
+        F_ext -= f_d[:, None] * b
+        f_l = f_l + f_d
+    return F_ext, f_l
 
 
 _HEADFIRST = ": the head-first motion (headfirst) failed"
@@ -688,18 +696,7 @@ class _Run(ChainDriver):
         pc, N = self.pc, self.chain.N
         th, centre, vx, vy, _ = self._world()
         self._run_checks()            # the speeds and gaps are checked at the snapshots too
-        if pc.drag:     # along the frames of this step: -c v_lat b + F_friction t
-            c_, s_ = np.cos(pc.phi), np.sin(pc.phi)
-            f_l = pc.drag_c * pc.V[:, 1]
-            F_fr = pc.friction_force()
-            F_ext = np.stack([f_l * s_ + F_fr * c_, -f_l * c_ + F_fr * s_], axis=1)
-        else:
-            b = np.stack([-np.sin(self._th_start), np.cos(self._th_start)], axis=1)
-            F_ext, f_l = self.contact_forces(b)
-            if pc.friction == "native":     # the lateral drag actuators: -c v_lat b, v_lat after the step
-                f_d = pc.drag_c * (vy * b[:, 1] + vx * b[:, 0])
-                F_ext -= f_d[:, None] * b
-                f_l = f_l + f_d
+        F_ext, f_l = _environment_forces(self, vx, vy)
         acc = (np.stack([vx, vy], axis=1) - self._v_old) / self.dt
         P = np.zeros((N + 1, 2))
         P[1:] = np.cumsum(F_ext - pc.m[:, None] * acc, axis=0)   # force on link i from link i-1
