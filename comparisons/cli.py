@@ -11,6 +11,8 @@
   activerod metrics [--json]              every metric: definition, units, what a good value is
   activerod export CASE --links N         the case's MuJoCo chain as an MJCF model file
   activerod animate CASE --links N        an animation of a chain run against the continuum
+  activerod budget CASE                   the lateral friction a free-path gait needs, and the slip threshold
+  activerod limits CASE ...               the free-path double limit N -> infinity, then c_lat -> infinity
 
 Exit status: 0 success (a stall is an outcome, not a failure), 1 a requirement or run failed or a
 result could not be written, 2 a usage or parameter error (one line; --debug shows the traceback).
