@@ -14,7 +14,7 @@ and the figures as PNG files (and a GIF per free-path finding). metrics.json sch
                                         "statements", ...} (comparisons.budget.budget_section) or {"error"}}
   The continuum part also carries "caption" and "lateral_budget" ({tail: continuum.budget numbers}
   for free-path cases); a channel STUDY carries "walls" (comparisons.walls.walls_comparison: groove
-  against walls at the study's finest N, at most 64).
+  against walls at the study's finest N, at most 32 quick, 64 full).
   STATUS is one of "pass" (every check ran and held), "partial" (some ran, all held, others could
   not run at this tier or with these N), "not-checked" (none could run), "fail" (one ran and failed).
   REQUIREMENT = {"statement": str, "status": STATUS, "finding": bool, "checks": [CHECK, ...]}
@@ -112,7 +112,7 @@ def postprocess(task: dict) -> dict:
                                            cache=cache)
             names = [f for f, _ in doc["figures"]]
             if "channel" in case.study(task["engine"]).options:
-                N = min(max(s["links"] for s in task["specs"]), WALLS_MAX_N)
+                N = min(max(s["links"] for s in task["specs"]), WALLS_MAX_N[task["tier"]])
                 doc["walls"] = walls_comparison(case, N, d, tier=task["tier"], cache=cache)
                 names.append(doc["walls"]["figure"])
         files = {n: base64.b64encode((d / n).read_bytes()).decode() for n in names if n and (d / n).exists()}
@@ -132,7 +132,9 @@ def _plan(selected, engines, tier):
     return plan, idle
 
 
-WALLS_MAX_N = 64    # the walls model at N = 128 costs several minutes; 64 shows its difference
+# the largest N of the walls comparison per tier: the walls model at N = 128 costs minutes; 64
+# shows its difference in the full tier, 32 keeps the quick tier near a minute
+WALLS_MAX_N = {"quick": 32, "full": 64}
 
 
 def _run_all(plan, tier, cache, ex):
@@ -153,9 +155,9 @@ def _run_all(plan, tier, cache, ex):
         for (i, k, lay, p), r in zip(pplan, pres):
             probes[i].append((k, lay, p, r))
     # channel studies: the literal walls beside the grooves at the study's finest N (at most
-    # WALLS_MAX_N), in the same pool; the post-processing draws them from the cache
+    # WALLS_MAX_N[tier]), in the same pool; the post-processing draws them from the cache
     wplan = [(i, w) for i, (case, engine, sp) in enumerate(plan) if "channel" in case.study(engine).options
-             for w in walls_specs(case, min(max(x["links"] for x in sp), WALLS_MAX_N), tier)]
+             for w in walls_specs(case, min(max(x["links"] for x in sp), WALLS_MAX_N[tier]), tier)]
     wspecs = [w for _, w in wplan]
     wres = run_specs(wspecs, cache, ex, progress=True, desc="walls") if wspecs else []
     cpu = {}
