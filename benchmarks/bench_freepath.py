@@ -21,6 +21,9 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
+from types import SimpleNamespace
+
+from activerod.continuum import closed_forms as cf
 from activerod.continuum.actuation import UserActuation
 from activerod.continuum.freepath import solve_free_path
 from activerod.continuum.paths import Sinusoid
@@ -28,6 +31,8 @@ from activerod.continuum.problems import FreePathProblem
 from activerod.continuum.rod import Rod
 from activerod.continuum.steering import serpentine
 from activerod.continuum.time_methods import METHODS
+
+SERPENTINE = SimpleNamespace(zeta=18.5, n=3, V=0.1)     # the paper's serpentine (closed_forms params)
 
 DT = 1e-3
 
@@ -105,26 +110,6 @@ def orders():
               + ", ".join(f"{e:.2e}" for e in errs) + f" m at dt = {dts} s")
 
 
-def f_serpentine(s, t, act, rod, V=0.1, zeta=18.5, n=3):
-    """The serpentine's f over the whole body (Section 4(b), corrected f_act, rhoA V^2 kept)."""
-    lam, g, EJ = rod.L / (2 * math.pi * n), rod.gamma, rod.EJ
-    phi, phi0 = (s + V * t) / lam, V * t / lam
-    f_act = (g * zeta * rod.L / (4 * math.pi * n) * (np.sin(2 * phi) + np.sin(2 * phi0)) * np.sin(phi)
-             - g * 4 * math.pi * n / (zeta * rod.L) * np.cos(phi) - rod.rhoA * V ** 2 * zeta * np.sin(phi)
-             + EJ * zeta * (2 * math.pi * n / rod.L) ** 2 * np.sin(phi)
-             + EJ * zeta ** 3 / 4 * (np.cos(2 * phi) + np.cos(2 * phi0) - 2) * np.sin(phi))
-    st, s1 = act.steering, rod.L - act.delta
-    xg, wg = np.polynomial.legendre.leggauss(20)
-    integral = np.zeros_like(s)
-    for j, sj in enumerate(s):
-        if sj > s1:
-            e = np.linspace(s1, sj, 9)
-            x = (0.5 * (e[1:] - e[:-1])[:, None] * (xg + 1) + e[:-1, None]).ravel()
-            w = (0.5 * (e[1:] - e[:-1])[:, None] * wg).ravel()
-            integral[j] = np.dot(w, np.sin((x + V * t) / lam) * st.alpha_s(x, t))
-    return f_act + EJ * zeta ** 2 * integral * np.sin(phi) + EJ * st.alpha_ss(s, t)
-
-
 def fields():
     """max |f - f_closed| / max |f| over the whole body at the paper's snapshots, RK4, one period."""
     rod = Rod.snake()
@@ -137,7 +122,8 @@ def fields():
         errs = []
         for t in times:
             fl = sol.fields(t)
-            errs.append(np.abs(fl.f - f_serpentine(fl.s, t, sol.actuation, rod)).max() / np.abs(fl.f).max())
+            ref = cf.f_serpentine(fl.s, t, rod, SERPENTINE, sol.actuation.steering, sol.actuation.delta)
+            errs.append(np.abs(fl.f - ref).max() / np.abs(fl.f).max())
         print(f"  dt = {dt:g} s: " + ", ".join(f"{e:.2e}" for e in errs))
 
 

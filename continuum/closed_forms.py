@@ -243,6 +243,26 @@ def f_act(s, t, rod: Rod, params, inertial: bool = True):
             + 0.25 * EJ * zeta ** 3 * (np.cos(2 * phi) + np.cos(2 * p0) - 2.0) * np.sin(phi))
 
 
+def f_serpentine(s, t, rod: Rod, params, steering, delta: float, inertial: bool = True):
+    """The serpentine's f over the whole body [N/m], Section 4(b) with the corrected f_act:
+    f = f_act + EJ zeta^2 sin(phi) int_0^s sin((xi + V t)/lam) alpha~_s dxi + EJ alpha~_ss, with the
+    steering term alpha~ (continuum.steering.SteeringTerm: alpha_s, alpha_ss) zero before L - delta;
+    the integral by 20-point Gauss-Legendre on 8 panels of [L - delta, s]."""
+    s = np.asarray(s, dtype=float)
+    lam, phi, p0 = _phases(s, t, rod, params)
+    s1 = rod.L - delta
+    xg, wg = np.polynomial.legendre.leggauss(20)
+    integral = np.zeros_like(s)
+    for j, sj in enumerate(s):
+        if sj > s1:
+            e = np.linspace(s1, sj, 9)
+            x = (0.5 * (e[1:] - e[:-1])[:, None] * (xg + 1) + e[:-1, None]).ravel()
+            w = (0.5 * (e[1:] - e[:-1])[:, None] * wg).ravel()
+            integral[j] = np.dot(w, np.sin(x / lam + p0) * steering.alpha_s(x, t))
+    return (f_act(s, t, rod, params, inertial) + rod.EJ * params.zeta ** 2 * integral * np.sin(phi)
+            + rod.EJ * steering.alpha_ss(s, t))
+
+
 # ---- the printed forms, kept only to document the errata ------------------------------
 def H_act_printed(s, t, rod: Rod, params):
     """PRINTED (wrong): H_bend - EJ (2 pi n/L) cos(phi); the correct form has a factor zeta."""

@@ -105,6 +105,17 @@ def f_serpentine(s, t, act, rod=ROD, V=V):
             + rod.EJ * st.alpha_ss(s, t))
 
 
+def test_closed_form_f_serpentine_equals_the_rederived_one(serp):
+    """continuum.closed_forms.f_serpentine (the benchmarks' reference) equals this module's own
+    re-derivation of the whole-body f to round-off."""
+    from activerod.continuum import closed_forms as cf
+    act, s = serp.actuation, np.linspace(0.0, L, 201)
+    for t in SNAPSHOTS[1:4]:
+        ours = f_serpentine(s, t, act)
+        theirs = cf.f_serpentine(s, t, ROD, SimpleNamespace(zeta=ZETA, n=N, V=V), act.steering, act.delta)
+        assert np.abs(theirs - ours).max() < 1e-12 * np.abs(ours).max()
+
+
 def whole_body_f_error(sol, times):
     """max over the body of |f - f_serpentine| / max |f| at each time."""
     out = []
