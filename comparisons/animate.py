@@ -147,6 +147,29 @@ def _draw_frame(i, case, D, art):
     return list(art.values())
 
 
+def _write_gif(fig, art, frames: int, draw, file, fps: int, dpi: int) -> None:
+    """The frames as a GIF: the figure's static part (axes, labels, legends, the s0 curves) is drawn
+    once, then per frame only the moving artists on top of it (blitting); a full redraw per frame
+    costs ~20 times more, nearly all of it in the static text."""
+    from PIL import Image
+    fig.set_dpi(dpi)
+    moving = list(art.values())
+    for a in moving:
+        a.set_animated(True)
+    canvas = fig.canvas
+    canvas.draw()
+    background = canvas.copy_from_bbox(fig.bbox)
+    images = []
+    for i in range(frames):
+        draw(i)
+        canvas.restore_region(background)
+        for a in moving:
+            fig.draw_artist(a)
+        w, h = canvas.get_width_height()
+        images.append(Image.frombuffer("RGBA", (w, h), bytes(canvas.buffer_rgba()), "raw", "RGBA", 0, 1).convert("RGB"))
+    images[0].save(str(file), save_all=True, append_images=images[1:], duration=int(round(1000 / fps)), loop=0)
+
+
 def animate_run(case, spec, result, file, fps: int = FPS, dpi: int = DPI) -> str:
     """Write the animation of a finished run (result of frame_spec(spec)) to file; returns its caption."""
     import matplotlib.animation as mpla
@@ -158,9 +181,11 @@ def animate_run(case, spec, result, file, fps: int = FPS, dpi: int = DPI) -> str
         raise ValueError("writing .mp4 needs ffmpeg, which is not installed; write a .gif instead")
     D = _data(case, spec, result)
     fig, art = _figure(case, spec, D)
-    anim = mpla.FuncAnimation(fig, lambda i: _draw_frame(i, case, D, art), frames=len(D["times"]), blit=False)
-    writer = mpla.PillowWriter(fps=fps) if file.suffix.lower() == ".gif" else mpla.FFMpegWriter(fps=fps)
-    anim.save(str(file), writer=writer, dpi=dpi)
+    if file.suffix.lower() == ".gif":
+        _write_gif(fig, art, len(D["times"]), lambda i: _draw_frame(i, case, D, art), file, fps, dpi)
+    else:
+        anim = mpla.FuncAnimation(fig, lambda i: _draw_frame(i, case, D, art), frames=len(D["times"]), blit=False)
+        anim.save(str(file), writer=mpla.FFMpegWriter(fps=fps), dpi=dpi)
     plt.close(fig)
     names = " and ".join(f"{lab} ({'black' if k == '' else 'grey dash-dot'})" for k, lab, _ in D["refs"])
     what = "the created path so far (dashed), " if case.kind == "free-path" else "the channel (dashed), "

@@ -138,30 +138,30 @@ WALLS_MAX_N = {"quick": 32, "full": 64}
 
 
 def _run_all(plan, tier, cache, ex):
-    """Every study's runs in one pool; the full tier also probes each study's error floor at its
-    finest N (dt/2; 10 c_lat for MuJoCo). Returns (results per study, probes per study, CPU by engine)."""
+    """Every study's runs, the full tier's floor probes at each study's finest N (dt/2; 10 c_lat for
+    MuJoCo) and the channel studies' walls runs, in one pool (longest first, run_specs). Returns
+    (results per study, probes per study, CPU by engine)."""
     specs = [s for _, _, sp in plan for s in sp]
-    flat = run_specs(specs, cache, ex, progress=True, desc=f"validate ({tier})")
+    pplan = []
+    if tier == "full":
+        pplan = [(i, k, lay, p) for i, (case, engine, sp) in enumerate(plan)
+                 for k, lay, p in floor_probe_specs(case, engine, sp)]
+    pspecs = [p for *_, p in pplan]
+    # channel studies: the literal walls beside the grooves at the study's finest N (at most
+    # WALLS_MAX_N[tier]); the post-processing draws them from the cache
+    wspecs = [w for case, engine, sp in plan if "channel" in case.study(engine).options
+              for w in walls_specs(case, min(max(x["links"] for x in sp), WALLS_MAX_N[tier]), tier)]
+    everything = specs + pspecs + wspecs
+    flat = run_specs(everything, cache, ex, progress=True, desc=f"validate ({tier})")
     results, pos = [], 0
     for _, _, sp in plan:
         results.append(flat[pos: pos + len(sp)])
         pos += len(sp)
-    probes, pspecs, pres = [[] for _ in plan], [], []
-    if tier == "full":
-        pplan = [(i, k, lay, p) for i, ((case, engine, sp), res) in enumerate(zip(plan, results))
-                 for k, lay, p in floor_probe_specs(case, engine, sp, res)]
-        pspecs = [p for *_, p in pplan]
-        pres = run_specs(pspecs, cache, ex, progress=True, desc="floor probes")
-        for (i, k, lay, p), r in zip(pplan, pres):
-            probes[i].append((k, lay, p, r))
-    # channel studies: the literal walls beside the grooves at the study's finest N (at most
-    # WALLS_MAX_N[tier]), in the same pool; the post-processing draws them from the cache
-    wplan = [(i, w) for i, (case, engine, sp) in enumerate(plan) if "channel" in case.study(engine).options
-             for w in walls_specs(case, min(max(x["links"] for x in sp), WALLS_MAX_N[tier]), tier)]
-    wspecs = [w for _, w in wplan]
-    wres = run_specs(wspecs, cache, ex, progress=True, desc="walls") if wspecs else []
+    probes = [[] for _ in plan]
+    for (i, k, lay, p), r in zip(pplan, flat[len(specs): len(specs) + len(pspecs)]):
+        probes[i].append((k, lay, p, r))
     cpu = {}
-    for s, r in zip(specs + pspecs + wspecs, flat + pres + wres):
+    for s, r in zip(everything, flat):
         if not r.get("cached"):
             cpu[s["engine"]] = cpu.get(s["engine"], 0.0) + float(r.get("cpu") or 0.0)
     return results, probes, cpu

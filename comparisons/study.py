@@ -141,6 +141,23 @@ def _batched(specs: list, todo: list) -> tuple:
     return done, [i for i in todo if i not in done]
 
 
+def spec_dt(spec: dict) -> float:
+    """The time step a spec runs with [s]: its own, or its engine's default for its problem."""
+    if spec["dt"] is not None:
+        return float(spec["dt"])
+    case = get_case(spec["case"])
+    eng, settings, options = settings_of(spec)
+    return float(eng.default_dt(case.problem(spec["overrides"], t_end=spec["t_end"]), settings, options))
+
+
+def estimated_cost(spec: dict) -> float:
+    """A run's relative cost for scheduling: links x steps (both engines' steps cost about O(N))."""
+    try:
+        return spec["links"] * spec["t_end"] / spec_dt(spec)
+    except Exception:       # a spec its engine refuses fails fast when run: schedule it last
+        return 0.0
+
+
 def run_specs(specs: list, cache: RunCache, executor=None, progress: bool = False, desc="runs",
               batch: bool = False) -> list:
     """Results for specs in order, from the cache where possible; new results are cached at once.
@@ -166,6 +183,9 @@ def run_specs(specs: list, cache: RunCache, executor=None, progress: bool = Fals
         if bar is not None:
             bar.update(len(done))
     executor = executor or SerialExecutor()
+    # longest first: a pool of a few workers then ends together instead of waiting on the one long
+    # run submitted last (the order of the results is the order of specs whatever the order run)
+    todo.sort(key=lambda i: -estimated_cost(specs[i]))
     index = {id(specs[i]): i for i in todo}
     for spec, res in executor.map_unordered(execute_run, [specs[i] for i in todo]):
         i = index[id(spec)] if id(spec) in index else specs.index(spec)
@@ -398,17 +418,20 @@ def _floors(d, probes) -> dict:
     return out
 
 
-def floor_probe_specs(case: Case, engine: str, specs: list, results: list) -> list:
+def floor_probe_specs(case: Case, engine: str, specs: list, results: list | None = None) -> list:
     """Probes of the error floor at the finest N of each layout: the same run at dt/2 and, for
-    MuJoCo's drag model, at 10 c_lat. Returns [(kind, layout, spec)]."""
+    MuJoCo's drag model, at 10 c_lat. Returns [(kind, layout, spec)]. Without results the probes
+    are planned from the specs alone (the finest run's dt is its engine's default, spec_dt), so
+    that they can run in the same pool as the study; with results a failed finest run is skipped."""
     out = []
+    results = results if results is not None else [None] * len(specs)
     for lay in dict.fromkeys(s["layout"] for s in specs):
         pairs = [(s, r) for s, r in zip(specs, results) if s["layout"] == lay]
         spec, res = max(pairs, key=lambda sr: sr[0]["links"])
-        if res.get("status") == "failed" or not res.get("trajectory"):
+        if res is not None and (res.get("status") == "failed" or not res.get("trajectory")):
             continue
         p = dict(spec)
-        p["dt"] = 0.5 * float(res["trajectory"]["dt"])
+        p["dt"] = 0.5 * (float(res["trajectory"]["dt"]) if res is not None else spec_dt(spec))
         out.append(("dt", lay, p))
         eng, _, options = settings_of(spec)
         for kind, change in eng.floor_probes(options):
@@ -445,12 +468,11 @@ def run_study(case: Case | str, engine: str, tier: str = "quick", links=None, la
     case = get_case(case) if isinstance(case, str) else case
     cache = cache or RunCache(disabled=True)
     specs = study_specs(case, engine, tier, links, layouts, dt, overrides, options, t_end)
-    results = run_specs(specs, cache, executor, progress, desc=f"{case.name} ({engine})")
-    probes = []
-    if floors:
-        plan = floor_probe_specs(case, engine, specs, results)
-        res = run_specs([p for _, _, p in plan], cache, executor, progress, desc="floor probes")
-        probes = [(k, lay, p, r) for (k, lay, p), r in zip(plan, res)]
+    # the probes go into the same pool as the study's runs (planned from the specs' time steps)
+    plan = floor_probe_specs(case, engine, specs) if floors else []
+    res = run_specs(specs + [p for _, _, p in plan], cache, executor, progress, desc=f"{case.name} ({engine})")
+    results = res[:len(specs)]
+    probes = [(k, lay, p, r) for (k, lay, p), r in zip(plan, res[len(specs):])]
     return summarise(case, engine, tier, specs, results, probes)
 
 

@@ -77,3 +77,39 @@ def test_dask_cluster_gives_the_same_metrics_as_the_local_run(tmp_path):
     assert a.keys() == b.keys() and "s0" in a
     for k in a:          # identical numbers; NaN where the short horizon leaves a metric undefined
         np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+
+
+class _RecordingExecutor(SerialExecutor):
+    """The serial executor, noting the order in which it is handed the runs."""
+
+    def __init__(self):
+        self.order = []
+
+    def map_unordered(self, fn, items):
+        items = list(items)
+        self.order = [(s["links"], s["t_end"]) for s in items]
+        return super().map_unordered(fn, items)
+
+
+def test_runs_are_handed_out_longest_first_and_come_back_in_spec_order(tmp_path):
+    from activerod.comparisons.study import estimated_cost
+    case = get_case(CASE)
+    specs = [make_spec(case, "pymunk", n, "end-corrected", "quick", t_end=t)
+             for n, t in ((8, 0.1), (16, 0.2), (8, 0.3))]
+    ex = _RecordingExecutor()
+    results = run_specs(specs, RunCache(disabled=True), ex)
+    costs = [estimated_cost(s) for s in specs]
+    assert costs[1] > costs[2] > costs[0]             # N = 16 steps four times as finely as N = 8
+    assert ex.order == [(16, 0.2), (8, 0.3), (8, 0.1)]
+    for s, r in zip(specs, results):                   # each result is its own spec's run
+        assert r["trajectory"]["time"][-1] == pytest.approx(s["t_end"], abs=2 * r["trajectory"]["dt"])
+
+
+def test_floor_probes_planned_before_the_runs_equal_those_planned_after(tmp_path):
+    from activerod.comparisons.study import floor_probe_specs
+    case = get_case(CASE)
+    specs = small_specs()
+    results = run_specs(specs, RunCache(tmp_path))
+    before, after = floor_probe_specs(case, "pymunk", specs), floor_probe_specs(case, "pymunk", specs, results)
+    assert [(k, lay, run_key(p)) for k, lay, p in before] == [(k, lay, run_key(p)) for k, lay, p in after]
+    assert before[0][2]["dt"] == 0.5 * results[-1]["trajectory"]["dt"]
