@@ -19,10 +19,14 @@ from ..continuum.rod import G_ACCEL, require
 # friction is joint frictionloss: its rows relax in FRICTION_TIMECONST dt (with MuJoCo's default
 # 0.02 s a stop takes ~0.1 s) and noslip post-processing removes the soft rows' creep once stuck.
 # The contact models' slip does not change with noslip or impratio, so they run without
-# (docs/chains-free-path.md, 1.1 and 1.4).
+# (docs/chains-free-path.md, 1.1 and 1.4). The native chain's axial Coulomb friction is the skates'
+# elliptic-cone friction, whose soft rows let a stuck skate creep at ~R f / b (R = the normal row's
+# R / impratio): impratio 100 makes the stop as clean as the re-aimed model's (noslip does not act
+# on these rows), docs/chains-free-path.md 1.6.
 SOLVER = {"integrator": "discrete", "solver": "newton", "tolerance": 1e-10, "iterations": 100,
           "ls_iterations": 50, "ls_tolerance": 0.01, "noslip_tolerance": 1e-10, "impratio": 1.0}
 NOSLIP_ITERATIONS = {"drag": 3, "contact": 0, "native": 0}
+IMPRATIO = {"drag": 1.0, "contact": 1.0, "native": 100.0}
 CONE = {"drag": "pyramidal", "contact": "elliptic", "native": "elliptic"}
 FRICTION_TIMECONST = 2.0   # x dt: relaxation time of the frictionloss rows (MuJoCo's floor, 2 dt)
 MIN_MU = 1e-5              # MuJoCo clamps friction coefficients to mjMINMU = 1e-5
@@ -34,7 +38,7 @@ _HINGE, _SLIDE = mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE
 def solver_settings(friction: str) -> dict:
     """The solver options a model of this friction model is compiled with (and the library version)."""
     out = dict(SOLVER, noslip_iterations=NOSLIP_ITERATIONS[friction], cone=CONE[friction],
-               mujoco=mujoco.__version__)
+               impratio=IMPRATIO[friction], mujoco=mujoco.__version__)
     if friction == "drag":
         out["frictionloss_timeconst_dt"] = FRICTION_TIMECONST
     return out

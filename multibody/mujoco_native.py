@@ -4,11 +4,15 @@ The model is multibody.mujoco_model's 'native' chain (lateral drag as site actua
 link's left normal with affine bias -c_lat l, axial Coulomb friction from the skate pair [mu, 1e-5]
 under gravity, the drive on ctrl from a precomputed (steps x N-1) array); the re-aimed model of
 multibody.mujoco_plane is its reference. run_batch() rolls several runs of one size out together
-(threads). The engine registers as 'mujoco-native'. SI units.
+(threads); with_c_lat() copies a prepared run with another lateral drag, so that a c_lat sweep's
+members share one preparation. The engine registers as 'mujoco-native'. SI units.
 """
 from __future__ import annotations
 
+import copy
+import dataclasses
 import math
+import pickle
 import time as _time
 from dataclasses import dataclass
 
@@ -33,15 +37,20 @@ class NativeRun:
         pc = inner.pc
         self.model, self.data = pc.model, pc.data
         self.nq, self.nv = pc.model.nq, pc.model.nv
+        self._controls = self._rest = None
 
     def controls(self) -> np.ndarray:
         """(nsteps, nu) ctrl of every step: row n-1 holds step n's rest angles (the 'discrete'
-        integrator evaluates the bending at the step's end), in the frames' terms; 0 for the drag."""
-        r, pc = self.inner, self.inner.pc
-        rest = np.array([r.rest(n) for n in range(1, r.nsteps + 1)]).reshape(r.nsteps, -1)
-        ctrl = np.zeros((r.nsteps, pc.model.nu))
-        ctrl[:, : pc.N - 1] = rest - (pc.phi[1:] - pc.phi[:-1])
-        return ctrl
+        integrator evaluates the bending at the step's end), in the frames' terms; 0 for the drag.
+        Computed once (read-only: runs copied by with_c_lat share it)."""
+        if self._controls is None:
+            r, pc = self.inner, self.inner.pc
+            rest = np.array([r.rest(n) for n in range(1, r.nsteps + 1)]).reshape(r.nsteps, -1)
+            ctrl = np.zeros((r.nsteps, pc.model.nu))
+            ctrl[:, : pc.N - 1] = rest - (pc.phi[1:] - pc.phi[:-1])
+            ctrl.flags.writeable = rest.flags.writeable = False
+            self._controls, self._rest = ctrl, rest
+        return self._controls
 
     def initial_state(self) -> np.ndarray:
         st = np.empty(mujoco.mj_stateSize(self.model, _STATE))
@@ -75,25 +84,25 @@ class NativeRun:
 
     def trajectory(self, states, ctrl, wall):
         """The Trajectory of the rolled-out states (states[n-1] after step n), through _Run's records."""
-        r, pc = self.inner, self.inner.pc
+        r = self.inner
         s0dot = self._s0dot(states)
         stall = _first_stall(s0dot, r.stall_speed)
         n_end = len(states) if stall is None else stall + 1
         mujoco.mj_setState(self.model, self.data, self._state_at_start, _STATE)
         r._start()
         r.wall0 = _time.perf_counter() - wall
-        th = pc.phi[None, :] + states[:n_end, 1:1 + self.nq].reshape(n_end, pc.N, pc.k)[:, :, -1]
-        th_prev = np.vstack([pc.state()[0][None], th[:-1]])
-        for n in range(1, n_end + 1):
-            r.step = n
-            r._drive(n, th_prev[n - 1])
-            r.s0 += 0.5 * r.dt * (r.s0dot + s0dot[n - 1])
-            r.s0dot = float(s0dot[n - 1])
-            rec = n % r.rec_every == 0 or n == r.nsteps or n == n_end and stall is not None
-            if rec or n in r.snap_steps:
-                prev = states[n - 2] if n >= 2 else None
-                self._restore(n, prev, states[n - 1], ctrl[n - 1])
-                r._observe(n, rec)
+        S0, W, Wabs, rest = self._sums(states[:n_end], s0dot[:n_end])
+        # the records (every rec_every steps, the last step, the stall) and the snapshots
+        recs = set(range(r.rec_every, n_end + 1, r.rec_every))
+        recs |= {r.nsteps} if r.nsteps <= n_end else set()
+        recs |= {n_end} if stall is not None else set()
+        for n in sorted(recs | {n for n in r.snap_steps if n <= n_end}):
+            r.step, r.s0, r.s0dot = n, float(S0[n]), float(s0dot[n - 1])
+            r.work, r.work_abs, r.rest_now = float(W[n]), float(Wabs[n]), rest[n]
+            self._restore(n, states[n - 2] if n >= 2 else None, states[n - 1], ctrl[n - 1])
+            r._observe(n, n in recs)
+        r.step, r.s0, r.s0dot = n_end, float(S0[n_end]), float(s0dot[n_end - 1])
+        r.work, r.work_abs, r.rest_now = float(W[n_end]), float(Wabs[n_end]), rest[n_end]
         r.mj_step_time = wall
         status, message = "completed", ""
         if stall is not None:
@@ -105,6 +114,22 @@ class NativeRun:
         tr.engine = NativeEngine.name
         tr.params = dict(tr.params, engine=NativeEngine.name)
         return tr
+
+    def _sums(self, states, s0dot):
+        """After each step n = 0..n_end (index n): s0 (trapezoid of s0', accumulated in step order
+        as the step loop does), the drive's work W and its absolute sum (_ReplayRun._drive's
+        U(theta_n, r_n+1) - U(theta_n, r_n), at the shape at the step's start), and the rest angles."""
+        r, pc, n_end = self.inner, self.inner.pc, len(states)
+        self.controls()
+        rest = np.vstack([r.rest_now[None], self._rest[:n_end]])
+        th = pc.phi[None, :] + states[:, 1:1 + self.nq].reshape(n_end, pc.N, pc.k)[:, :, -1]
+        dth = np.diff(np.vstack([pc.state()[0][None], th[:-1]]), axis=1)
+        dw = np.einsum("j,nj,nj->n", pc.joint_c, rest[:-1] - rest[1:], dth - 0.5 * (rest[:-1] + rest[1:]))
+        sd = np.concatenate([[r.s0dot], s0dot])
+        S0 = np.add.accumulate(np.concatenate([[r.s0], 0.5 * r.dt * (sd[:-1] + sd[1:])]))
+        W = np.add.accumulate(np.concatenate([[r.work], dw]))
+        Wabs = np.add.accumulate(np.concatenate([[r.work_abs], np.abs(dw)]))
+        return S0, W, Wabs, rest
 
     def _restore(self, n, prev, state, ctrl_n):
         """Put step n's state (and, for a snapshot, the step's forces: step n re-taken from n-1)
@@ -139,6 +164,39 @@ def prepare(problem, N: int, layout: str = "uniform", c_lat: float = C_LAT, dt: 
     return run
 
 
+def _file_decimal(x: float) -> float:
+    # the value the model file holds: the run's model is compiled from its MJCF, whose numbers
+    # have 6 significant digits (PlaneChain.freeze)
+    return float(f"{x:.6g}")
+
+
+def with_c_lat(run: NativeRun, c_lat: float) -> NativeRun:
+    """A copy of a prepared native run with the lateral drag c_lat [N s/m^2]: its compiled model
+    copied with the lat{i} actuators' bias -c_lat l_i, started from the model's keyframe like the
+    original (PlaneChain.freeze), with the same drive table. The same run prepare(..., c_lat=c_lat)
+    gives (the initial fit and projection do not depend on c_lat), without the fit, projection and
+    compile."""
+    require(isinstance(c_lat, (int, float)) and math.isfinite(c_lat) and c_lat > 0, "c_lat", c_lat,
+            "a finite lateral drag per unit length > 0 N s/m^2")
+    inner, pc = run.inner, run.inner.pc
+    new = copy.copy(pc)
+    new.model = copy.copy(pc.model)
+    new.data = mujoco.MjData(new.model)
+    new.c_lat, new.drag_c = float(c_lat), float(c_lat) * pc.l
+    new.xml = None               # the file is the original's (another c_lat)
+    lat = [mujoco.mj_name2id(new.model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"lat{i}") for i in range(pc.N)]
+    new.model.actuator_biasprm[lat, 2] = [_file_decimal(-c) for c in new.drag_c]
+    mujoco.mj_resetDataKeyframe(new.model, new.data, 0)
+    new._index()
+    mujoco.mj_forward(new.model, new.data)
+    args = list(inner._args)
+    args[2], args[-1] = new, dict(inner.params, c_lat=float(c_lat))
+    out = NativeRun(type(inner)(*args))
+    out._state_at_start = out.initial_state()
+    out._controls, out._rest = run.controls(), run._rest
+    return out
+
+
 def simulate(problem, N: int, layout: str = "uniform", c_lat: float = C_LAT, **kw):
     """prepare(...).run(): the native chain's Trajectory."""
     return prepare(problem, N, layout, c_lat, **kw).run()
@@ -167,6 +225,15 @@ def run_batch(runs, nthread: int = 2) -> list:
         st, _ = ro.rollout([r.model for r in runs], datas, state0, ctrl)
     wall = (_time.perf_counter() - t0) / len(runs)
     return [r.trajectory(st[i, : r.inner.nsteps], ctrl[i], wall) for i, r in enumerate(runs)]
+
+
+def _share_key(problem, settings, options):
+    """What a native run's preparation depends on besides c_lat, as bytes (equal pickles: the same
+    problem, settings and other options); None when it cannot be pickled (no sharing then)."""
+    try:
+        return pickle.dumps((problem, settings, dataclasses.replace(options, c_lat=C_LAT)))
+    except Exception:       # an unpicklable problem (e.g. a user's lambda) is prepared on its own
+        return None
 
 
 # ----------------------------------------------------------------------------------------------
@@ -224,11 +291,17 @@ class NativeEngine(Engine):
     batches = True
 
     def run_batch(self, problems, settings, options) -> list:
-        """One mujoco.rollout over the prepared runs (one chain size; c_lat, EJ, ... may differ)."""
-        runs = []
+        """One mujoco.rollout over the prepared runs (one chain size; c_lat, EJ, ... may differ).
+        Members that differ only by c_lat share one preparation (with_c_lat)."""
+        runs, prepared = [], {}
         for pr, st, op in zip(problems, settings, options):
             self.check(pr, st, op)
-            runs.append(self.prepare(pr, st, op))
+            key = _share_key(pr, st, op)
+            if key is not None and key in prepared:
+                runs.append(with_c_lat(prepared[key], float(op.c_lat)))
+            else:
+                prepared[key] = self.prepare(pr, st, op)
+                runs.append(prepared[key])
         trajs = run_batch(runs, nthread=BATCH_THREADS)
         for tr in trajs:
             tr.engine = self.name

@@ -8,7 +8,7 @@ import pytest
 
 from activerod.comparisons.cases import get_case
 from activerod.multibody import engine as E
-from activerod.multibody.mujoco_native import NativeEngine, prepare, run_batch, simulate
+from activerod.multibody.mujoco_native import NativeEngine, prepare, run_batch, simulate, with_c_lat
 from activerod.multibody import mujoco_plane
 
 
@@ -26,7 +26,9 @@ def test_rollout_equals_the_python_step_loop():
     assert b.engine == "mujoco-native" and b.status == "completed" and len(a.s0) == len(b.s0)
     assert np.max(np.abs(a.s0 - b.s0)) < 1e-12 and np.max(np.abs(a.head - b.head)) < 1e-12
     assert np.allclose(a.snapshots[0].f_link, b.snapshots[0].f_link, rtol=1e-9, atol=1e-9)
-    assert np.max(np.abs(b.head - b.head[0])) > 1e-3                 # it moved
+    for k in ("actuation_work", "E_minus_E0"):      # the replay's sums over all steps, vectorised
+        assert np.allclose(a.diagnostics["energy"][k], b.diagnostics["energy"][k], rtol=1e-12, atol=1e-15)
+    assert np.max(np.abs(b.head - b.head[0])) > 1e-4                 # it moved (0.9 mm), far beyond round-off
 
 
 def test_batch_equals_single_runs():
@@ -37,6 +39,26 @@ def test_batch_equals_single_runs():
         one = simulate(p, 8, c_lat=c, stall_speed=-1.0)
         assert np.max(np.abs(one.s0 - tr.s0)) < 1e-12 and np.max(np.abs(one.head - tr.head)) < 1e-12
     assert np.max(np.abs(batch[0].head - batch[1].head)) > 1e-6        # c_lat does change the run
+
+
+def test_a_copy_with_another_c_lat_is_the_run_prepared_with_it():
+    """with_c_lat (a sweep's members sharing one preparation) gives the model, initial state and run
+    that prepare gives with that c_lat, to round-off, and leaves the original alone."""
+    p = _bend(0.1)
+    kw = dict(snapshot_times=(0.05,), stall_speed=-1.0)
+    base = prepare(p, 8, c_lat=1e4, **kw)
+    bias0 = base.model.actuator_biasprm.copy()
+    ref = base.run()            # the original has run: a copy starts from the model's keyframe all the same
+    for c in (3.3e4, 1e6):
+        copy_, fresh = with_c_lat(base, c), prepare(p, 8, c_lat=c, **kw)
+        assert np.array_equal(copy_.model.actuator_biasprm, fresh.model.actuator_biasprm)
+        assert np.array_equal(copy_.initial_state(), fresh.initial_state())
+        assert copy_.inner.params == fresh.inner.params and copy_.inner.params["c_lat"] == c
+        a, b = copy_.run(), fresh.run()
+        assert np.max(np.abs(a.s0 - b.s0)) < 1e-12 and np.max(np.abs(a.head - b.head)) < 1e-12
+        assert np.allclose(a.snapshots[-1].f_link, b.snapshots[-1].f_link, rtol=1e-9, atol=1e-9)
+        assert np.max(np.abs(a.head - ref.head)) > 1e-6              # c_lat does change the run
+    assert np.array_equal(base.model.actuator_biasprm, bias0)
 
 
 @pytest.mark.parametrize("N", [32, pytest.param(64, marks=pytest.mark.slow)])
@@ -52,6 +74,20 @@ def test_native_agrees_with_the_reaimed_model_within_the_discretisation_error(N)
     assert np.max(np.linalg.norm(ref.head - nat.head, axis=1)) < 1e-3
     if fine is not None:
         assert gap < 0.1 * np.max(np.abs(ref.s0 - fine.s0))
+
+
+def test_serpentine_stalls_when_the_reaimed_model_does():
+    """The alpha_act serpentine stalls (3.1 of docs/chains-free-path.md): at N = 32 both models stop
+    within 10 ms of each other (measured 1.367 / 1.366 s), far inside the chain's own change of the
+    stall time from N = 32 to 64 (1.366 -> 1.147 s); with MuJoCo's default impratio 1 the native
+    chain's soft skate friction let the stuck chain creep at ~3 mm/s and it did not stall by 2 s."""
+    p = get_case("serpentine").problem(t_end=2.0)
+    ref = mujoco_plane.simulate(p, 32)
+    nat = simulate(p, 32)
+    assert ref.status == nat.status == "stalled"
+    t_ref, t_nat = ref.diagnostics["stall_time"], nat.diagnostics["stall_time"]
+    assert abs(t_nat - t_ref) < 0.01 and 1.0 < t_ref < 2.0
+    assert abs(nat.s0[-1] - ref.s0[-1]) < 1e-3                   # where it stops, to 1 mm
 
 
 def test_registered_engine_runs_through_the_contract():
