@@ -35,8 +35,17 @@ class PoolExecutor:
     """A local process pool (concurrent.futures, spawn start method). Engines registered in this
     process beyond the built-in ones are registered in every worker too."""
 
+    # BLAS threads per worker: the jobs processes already fill the cores, and a multithreaded BLAS
+    # in each of them oversubscribes the machine (a 254 x 256 lstsq of the MuJoCo start-up took 1.7 s
+    # instead of 30 ms under load). Set in this process's environment, which the spawned workers
+    # inherit, unless the user has set it; this process's own BLAS is loaded already.
+    BLAS_THREADS = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
     def __init__(self, jobs: int):
+        import os
         from ..multibody.engine import external_engines, load_engines
+        for k, v in self.BLAS_THREADS.items():
+            os.environ.setdefault(k, v)
         self.pool = ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn"),
                                         initializer=load_engines, initargs=(external_engines(),))
 

@@ -113,3 +113,16 @@ def test_floor_probes_planned_before_the_runs_equal_those_planned_after(tmp_path
     before, after = floor_probe_specs(case, "pymunk", specs), floor_probe_specs(case, "pymunk", specs, results)
     assert [(k, lay, run_key(p)) for k, lay, p in before] == [(k, lay, run_key(p)) for k, lay, p in after]
     assert before[0][2]["dt"] == 0.5 * results[-1]["trajectory"]["dt"]
+
+
+def test_pool_workers_run_single_threaded_blas_unless_the_user_says_otherwise(monkeypatch):
+    import os
+    from activerod.comparisons.executors import PoolExecutor
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    monkeypatch.setenv("OMP_NUM_THREADS", "2")          # the user's own choice is kept
+    ex = PoolExecutor(1)
+    try:
+        got = dict(ex.map_unordered(os.getenv, ["OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS"]))
+    finally:
+        ex.close()
+    assert got == {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "2"}
