@@ -11,6 +11,8 @@ whichever is longer; records every step (record_dt None), no snapshots.
     python benchmarks/bench_pymunk.py --convergence     # passive-spiral table, N = 8..128
     python benchmarks/bench_pymunk.py --cases [--links 64]  # s0(t) against the continuum, both channels
     python benchmarks/bench_pymunk.py --solver-modes    # SolverMode BASELINE vs AUTO, N = 16, 32
+    python benchmarks/bench_pymunk.py --dt-rule [--links 32 64 128] [--of sinusoid-bend ...]
+                                                        # the default step against the earlier one
 
 Rates are CPU time of this process (the machine is shared): the best loop/bare of --repeat runs.
 """
@@ -57,7 +59,7 @@ def rates(N, channel, horizon, repeat, min_steps=2000, bare_steps=2000):
     cost). The horizon is stretched to min_steps steps: a short run's per-run costs are not
     per-step costs. The bare rate steps the same space again right after the run."""
     chain = build_chain(Rod.snake(), N)
-    horizon = max(horizon, min_steps * pc.SAFETY * pc.stable_dt(chain))
+    horizon = max(horizon, min_steps * pc.default_dt(chain, Rod.snake()))
     best = None
     for _ in range(repeat):
         run = pc.prepare(case_problem("sinusoid-bend", horizon), N, channel=channel)
@@ -213,6 +215,51 @@ def bench_cases(args):
                           f"{tr.time[-1]:7.2f} {tr.diagnostics['wall_seconds']:7.1f}", flush=True)
 
 
+def _dt_rule_runs(pb, ref, N, kw):
+    """The run at the rule's default dt and at dt/2 (same options): (trajectories, CPU seconds)."""
+    out = []
+    for scale in (1.0, 0.5):
+        c0 = time.process_time()
+        tr = pc.simulate(pb, N, "end-corrected", dt=None if scale == 1.0 else 0.5 * out[0][0].dt, **kw)
+        out.append((tr, time.process_time() - c0))
+    return out
+
+
+def bench_dt_rule(args):
+    """The grooves' default step (per-step error correction, pc.default_dt) against the earlier one
+    (error_bias = ERROR_BIAS fixed), end-corrected chain: s0 error against the continuum (metric
+    's0'; for the passive spiral also the exit-speed error against V), energy balance, largest joint
+    gap, and the dt/2 change of s0 (max over the run / distance), CPU s of the run and of its dt/2
+    probe. Where both rules give the same dt and error_bias the run is the same bit for bit (not rerun)."""
+    from activerod.comparisons import metrics as M
+    from activerod.comparisons.cases import CASES
+    Ns = args.links if args.links != [16, 32, 64] else [32, 64, 128]
+    horizons = {"sinusoid-bend": None, "spiral-passive": None, "spiral-alpha1": 2.0}
+    print(f"{'case':15s} {'N':>4} {'rule':>5} {'dt [s]':>9} {'beta':>8} {'v_f':>8} {'s0 err':>10} {'exit err':>9} "
+          f"{'energy':>9} {'gap [m]':>9} {'dt/2 chg':>9} {'CPU s':>11}")
+    for name in args.of or horizons:
+        pb = CASES[name].problem(t_end=horizons.get(name))
+        ref = solve_channel(pb.rod, pb.path, pb.actuation, pb.s0_init, pb.s0dot_init, pb.t_end, s0_stop=pb.s0_stop)
+        for N in Ns:
+            chain = build_chain(pb.rod, N, "end-corrected")
+            old_dt = pc.SAFETY * pc.stable_dt(chain)
+            same = pc.default_dt(chain, pb.rod) == old_dt and pc.step_error_bias(chain, old_dt) == pc.ERROR_BIAS
+            for rule, kw in (("old", {"error_bias": pc.ERROR_BIAS}), ("new", {})):
+                if same and rule == "new":
+                    print(f"{name:15s} {N:4d} {'new':>5}   the same dt and error_bias: the same run", flush=True)
+                    continue
+                (a, ca), (b, cb) = _dt_rule_runs(pb, ref, N, kw)
+                n = np.searchsorted(a.time, min(a.time[-1], b.time[-1]), side="right")
+                s_ref = ref.sample(a.time[:n])[0]
+                change = np.max(np.abs(a.s0[:n] - np.interp(a.time[:n], b.time, b.s0))) / np.max(np.abs(s_ref - s_ref[0]))
+                ex = (f"{M.exit_speed(a, pb.s0_stop) / float(ref.sample([ref.t_final])[1][0]) - 1:9.2e}"
+                      if name == "spiral-passive" else f"{'':9s}")
+                d = a.diagnostics
+                print(f"{name:15s} {N:4d} {rule:>5} {a.dt:9.3g} {a.params['error_correction']:8.2e} "
+                      f"{a.params['friction_speed']:8.2e} {M.s0_error(a, ref):10.6f} {ex} {d['energy_balance']:9.2e} "
+                      f"{d['max_joint_gap']:9.2e} {change:9.2e} {ca:5.1f}+{cb:5.1f}", flush=True)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--links", type=int, nargs="+", default=[16, 32, 64])
@@ -223,6 +270,8 @@ def main(argv=None) -> int:
     ap.add_argument("--convergence", action="store_true")
     ap.add_argument("--cases", action="store_true")
     ap.add_argument("--solver-modes", action="store_true")
+    ap.add_argument("--dt-rule", action="store_true", help="the default step against the earlier one")
+    ap.add_argument("--of", nargs="+", default=None, metavar="CASE", help="cases of --dt-rule (default: three)")
     args = ap.parse_args(argv)
     if args.limits:
         bench_limits(args)
@@ -232,6 +281,8 @@ def main(argv=None) -> int:
         bench_cases(args)
     elif args.solver_modes:
         bench_solver_modes(args)
+    elif args.dt_rule:
+        bench_dt_rule(args)
     else:
         bench_rates(args)
     return 0

@@ -44,20 +44,28 @@ balance, drift checks and progress; the hooks here read the bodies (pymunk.batch
 get/set_space_bodies, column order asserted at import against pymunk.batch.get_body_layout),
 project the nodes and drive the next step. Planar vectors are complex numbers x + iy (views on the
 batch rows), and the rest angles are evaluated for 64 steps at a time when the actuation takes an
-array of times (checked bit for bit against one call per step), to keep per-step numpy calls few.
+array of times (checked bit for bit against one call per step), to keep per-step numpy calls few;
+the hooks compute into work arrays allocated once (ChannelRun._buffers).
 
 Time step
 ---------
-Two limits, both measured (benchmarks/bench_pymunk.py --limits): the explicit springs,
+Two stability limits, both measured (benchmarks/bench_pymunk.py --limits): the explicit springs,
 dt < ChainGeometry.stable_dt(0) (chain of rotational springs on links of inertia m l^2/12; the
 energy error grows sharply from 1.1-1.2 times it, N = 32, 64), and the joints' error correction:
 Chipmunk corrects a fraction beta = 1 - error_bias^dt of every joint error per step, and with
 30 iterations the solver (Gauss-Seidel on a chain of 2N+1 bodies) goes unstable on any curved path
 once beta > about 3 iterations / N^2 (measured for N = 16..64, 30..100 iterations, on circles,
-spirals and sinusoids, independent of EJ, rhoA and L). stable_dt() returns the smaller; the
-default dt is SAFETY (1/2) of it; a larger dt raises ParameterError. With the usual error_bias
-= 0.5^60 per second the time error is first order (passive spiral exit speed ~0.1 dt relative,
-per second of flight): results that must be exact to 1e-5 use two step sizes.
+spirals and sinusoids, independent of EJ, rhoA and L). With a fixed error_bias (the walls; or
+given) stable_dt() is the smaller of the two and the default dt SAFETY (1/2) of it. The grooves'
+default (error_bias None) fixes the correction per step instead (step_error_bias): 0.5^60 per
+second while 1 - 0.5^(60 dt) <= correction_cap(N) (the correction per step of the earlier default
+step), that fraction per step beyond; the springs' limit alone is then the stable limit, and the
+default step (default_dt) is the larger of the earlier one and the largest step within half the
+springs' limit whose default friction speed v_f stays <= FRICTION_SPEED_MAX (chains short enough
+for BETA_MAX to decide keep the earlier step). A dt above the stable limit raises ParameterError.
+The time error is first order (passive spiral exit speed ~0.1 dt relative, per second of flight):
+results that must be exact to 1e-5 use two step sizes. docs/pymunk-channel.md gives the measured
+errors of the two rules.
 
 Outputs
 -------
@@ -109,6 +117,7 @@ NODE_MASS_FRACTION = 0.5
 #: BASELINE for the grooves (no contacts, nothing for AUTO to choose)
 SOLVER_MODE = {"groove": "BASELINE", "walls": "AUTO"}
 FRICTION_SPEED = 1e-3           # m/s, smallest v_f of the regularised friction tanh(u/v_f)
+FRICTION_SPEED_MAX = 5e-3       # m/s, largest default v_f the grooves' default step may bring (default_dt)
 SAFETY = 0.5                    # default dt = SAFETY * stable_dt()
 GS_STABILITY = 3.0              # the solver stays stable for beta < GS_STABILITY * iterations / N^2
 BETA_MAX = 0.3                  # ... and never beyond this (beta = 0.5 fails at N = 16)
@@ -194,15 +203,65 @@ class _PathTable:
 # ----------------------------------------------------------------------------------------------
 # stability
 # ----------------------------------------------------------------------------------------------
-def stable_dt(chain, iterations: int = ITERATIONS, error_bias: float = ERROR_BIAS) -> float:
-    """The stability limit of this model [s]: the smaller of the joint springs' explicit limit
-    (ChainGeometry.stable_dt(0)) and the step at which the joints' error correction per step,
-    1 - error_bias^dt, reaches GS_STABILITY * iterations / N^2 (module docstring)."""
+def stable_dt(chain, iterations: int = ITERATIONS, error_bias: float | None = ERROR_BIAS) -> float:
+    """The stability limit of this model [s]. With a fixed error_bias: the smaller of the joint
+    springs' explicit limit (ChainGeometry.stable_dt(0)) and the step at which the joints' error
+    correction per step, 1 - error_bias^dt, reaches GS_STABILITY * iterations / N^2 (module
+    docstring). error_bias None (the grooves' default, step_error_bias): the correction per step
+    never exceeds correction_cap(), below that bound at any dt, and the springs' limit alone remains;
+    the default step it allows (default_dt, 4.5 times the earlier one on the snake rod at N >= 64)
+    moves s0 by 0.2 % of the chain's own error at N = 64 and 128, its dt/2 change 200-400 times below
+    that error (sinusoid-bend: `python benchmarks/bench_pymunk.py --dt-rule`, docs/pymunk-channel.md
+    section 4)."""
     spring = chain.stable_dt(0.0)
-    beta = min(BETA_MAX, GS_STABILITY * iterations / chain.N ** 2)
-    if error_bias >= 1.0:
+    if error_bias is None or error_bias >= 1.0:
         return spring
+    beta = min(BETA_MAX, GS_STABILITY * iterations / chain.N ** 2)
     return min(spring, math.log1p(-beta) / math.log(error_bias))
+
+
+def correction_cap(N: int, iterations: int = ITERATIONS) -> float:
+    """The largest joint error correction per step of the default rule: 1 - (1 - beta_max)^SAFETY
+    with beta_max = min(BETA_MAX, GS_STABILITY iterations / N^2), i.e. the correction per step that
+    ERROR_BIAS gives at SAFETY times its own error-correction limit (the earlier default step)."""
+    beta = min(BETA_MAX, GS_STABILITY * iterations / N ** 2)
+    return -math.expm1(SAFETY * math.log1p(-beta))
+
+
+def step_error_bias(chain, dt: float, iterations: int = ITERATIONS) -> float:
+    """error_bias of the default rule at step dt: ERROR_BIAS (0.5^60 per second) while its correction
+    per step 1 - ERROR_BIAS^dt stays within correction_cap(); beyond, the error_bias whose correction
+    per step is correction_cap(): the joints are corrected by the same fraction per step, more slowly
+    per second, and the solver stays as far below its limit as at the earlier default step."""
+    cap = correction_cap(chain.N, iterations)
+    if -math.expm1(dt * math.log(ERROR_BIAS)) <= cap * (1 + 1e-9):
+        return ERROR_BIAS
+    return math.exp(math.log1p(-cap) / dt)
+
+
+def default_dt(chain, rod, iterations: int = ITERATIONS, safety: float = SAFETY, friction_speed=None) -> float:
+    """The grooves' default step under step_error_bias [s]: the larger of the earlier default
+    (safety * stable_dt(chain, iterations, ERROR_BIAS)) and the largest step within safety times the
+    springs' limit that keeps the friction regularisation at its default share: v_f = 4 gamma dt /
+    (2 rhoA) <= FRICTION_SPEED_MAX (or <= friction_speed when given). The default v_f grows with dt,
+    and beyond that speed it moves s0 by more than the time step does. Chains short enough for BETA_MAX
+    to set the correction limit keep the earlier step (measurements: docs/pymunk-channel.md)."""
+    old = safety * stable_dt(chain, iterations, ERROR_BIAS)
+    if GS_STABILITY * iterations / chain.N ** 2 >= BETA_MAX:
+        return old          # short chains (BETA_MAX decides): the earlier step (docs/pymunk-channel.md)
+    v_f = FRICTION_SPEED_MAX if friction_speed is None else float(friction_speed)
+    fric = math.inf if rod.gamma <= 0 else v_f * rod.rhoA / (2.0 * rod.gamma)
+    return max(old, min(safety * chain.stable_dt(0.0), fric))
+
+
+def _dt_rule(chain, rod, channel, iterations, error_bias, safety, friction_speed):
+    """(stability limit, default dt, fixed error_bias or None for step_error_bias) of a run: the
+    per-step rule for the grooves with error_bias None, ERROR_BIAS (or the given one) otherwise."""
+    if error_bias is None and channel == "groove":
+        return stable_dt(chain, iterations, None), default_dt(chain, rod, iterations, safety, friction_speed), None
+    eb = ERROR_BIAS if error_bias is None else float(error_bias)
+    limit = stable_dt(chain, iterations, eb)
+    return limit, safety * limit, eb
 
 
 def energy_speed(chain, path, xi1: float, xi2: float, node_mass_fraction: float = NODE_MASS_FRACTION):
@@ -583,7 +642,7 @@ def _link_loads(chain, G, theta):
 def simulate(problem, N: int, layout: str = "end-corrected", channel: str = "groove", dt=None,
              t_end=None, snapshot_times=(), record_dt=None, progress=False, force_window=None, *,
              drive: str = "torque", node_mass_fraction: float = NODE_MASS_FRACTION,
-             iterations: int = ITERATIONS, error_bias: float = ERROR_BIAS,
+             iterations: int = ITERATIONS, error_bias: float | None = None,
              collision_slop: float = COLLISION_SLOP, friction_speed=None, safety: float = SAFETY,
              wall_half_width=None, wall_segment: float = WALL_SEGMENT, gap_bound=None,
              offset_bound=None, solver_mode=None) -> Trajectory:
@@ -594,8 +653,11 @@ def simulate(problem, N: int, layout: str = "end-corrected", channel: str = "gro
     problem : ChannelProblem (rod, path, actuation alpha(s, t), s0_init, s0dot_init, t_end, s0_stop).
     N, layout : the chain (multibody.chain.build_chain).
     channel : 'groove' (default) or 'walls' (module docstring).
-    dt : time step [s]; default SAFETY * stable_dt(chain, iterations, error_bias); a dt above
-        stable_dt raises ParameterError.
+    dt : time step [s]; default: for the grooves with error_bias None, default_dt(); otherwise
+        safety * stable_dt(chain, iterations, error_bias); a dt above the stability limit raises
+        ParameterError.
+    error_bias : fraction of a joint error left after 1 s; None (default): step_error_bias(chain, dt)
+        for the grooves, ERROR_BIAS for the walls.
     t_end : end time [s], default problem.t_end. The run also stops when the tail's s0 reaches
         problem.s0_stop; the last record is then interpolated to s0 = s0_stop.
     snapshot_times : times [s] of snapshots (node positions, link angles, f_link, tension).
@@ -604,7 +666,7 @@ def simulate(problem, N: int, layout: str = "end-corrected", channel: str = "gro
     force_window : averaging window of the snapshot forces [s]; default one step ('groove'),
         10 ms ('walls').
     drive : 'torque' (default) or 'rest': how the rest angles enter (module docstring).
-    node_mass_fraction, iterations, error_bias, collision_slop [m], friction_speed [m/s],
+    node_mass_fraction, iterations, collision_slop [m], friction_speed [m/s],
     safety, wall_half_width [m] (default min(l/4, 2 mm)), wall_segment [m] : model settings.
     gap_bound, offset_bound : largest joint gap and off-centre distance of a node [m] before the
         run stops with SimulationError (default 1e-2 l; for 'walls' the offset bound is w).
@@ -626,7 +688,7 @@ def simulate(problem, N: int, layout: str = "end-corrected", channel: str = "gro
 def prepare(problem, N: int, layout: str = "end-corrected", channel: str = "groove", dt=None,
              t_end=None, snapshot_times=(), record_dt=None, progress=False, force_window=None, *,
              drive: str = "torque", node_mass_fraction: float = NODE_MASS_FRACTION,
-             iterations: int = ITERATIONS, error_bias: float = ERROR_BIAS,
+             iterations: int = ITERATIONS, error_bias: float | None = None,
              collision_slop: float = COLLISION_SLOP, friction_speed=None, safety: float = SAFETY,
              wall_half_width=None, wall_segment: float = WALL_SEGMENT, gap_bound=None,
              offset_bound=None, solver_mode=None) -> "ChannelRun":
@@ -642,20 +704,24 @@ def prepare(problem, N: int, layout: str = "end-corrected", channel: str = "groo
     require(isinstance(iterations, (int, np.integer)) and not isinstance(iterations, bool) and iterations >= 1,
             "iterations", iterations, "an integer >= 1")
     iterations = int(iterations)
-    error_bias = float(error_bias)
-    require(0.0 < error_bias < 1.0, "error_bias", error_bias, "in (0, 1) (fraction of a joint error left after 1 s)")
+    if error_bias is not None:
+        error_bias = float(error_bias)
+        require(0.0 < error_bias < 1.0, "error_bias", error_bias,
+                "in (0, 1) (fraction of a joint error left after 1 s) or None")
     require(collision_slop >= 0, "collision_slop", collision_slop, ">= 0 m")
     require(0 < safety <= 1, "safety", safety, "in (0, 1]")
     t_end = float(problem.t_end if t_end is None else t_end)
     require(math.isfinite(t_end) and t_end > 0, "t_end", t_end, "a finite time > 0 s")
-    limit = stable_dt(chain, iterations, error_bias)
-    dt = float(safety * limit if dt is None else dt)
+    limit, dt_default, eb_fixed = _dt_rule(chain, rod, channel, iterations, error_bias, safety, friction_speed)
+    dt = float(dt_default if dt is None else dt)
     require(math.isfinite(dt) and dt > 0, "dt", dt, "a finite time step > 0 s")
     if dt > limit:
+        bias = "the per-step error correction" if eb_fixed is None else f"error_bias = {eb_fixed:.3g}"
         raise ParameterError(
             f"invalid parameter dt = {dt!r}: must be <= {limit:.4g} s, the stability limit of this model "
-            f"for N = {N} ({layout}) with {iterations} iterations and error_bias = {error_bias:.3g} "
+            f"for N = {N} ({layout}) with {iterations} iterations and {bias} "
             f"(multibody.pymunk_channel.stable_dt)")
+    error_bias = step_error_bias(chain, dt, iterations) if eb_fixed is None else eb_fixed
     v_min = rod.gamma * dt / (2 * rod.rhoA)     # the explicit friction drag is stable for v_f > v_min
     friction_speed = float(max(FRICTION_SPEED, 4 * v_min) if friction_speed is None else friction_speed)
     require(friction_speed > 0, "friction_speed", friction_speed, "> 0 m/s")
@@ -680,6 +746,8 @@ def prepare(problem, N: int, layout: str = "end-corrected", channel: str = "groo
     if record_dt is not None:
         require(record_dt > 0, "record_dt", record_dt, "> 0 s")
     settings = dict(channel=channel, drive=drive, iterations=iterations, error_bias=error_bias,
+                    error_bias_rule="fixed" if eb_fixed is not None else "per-step",
+                    error_correction=-math.expm1(dt * math.log(error_bias)),
                     collision_slop=collision_slop, collision_bias=COLLISION_BIAS,
                     collision_persistence=COLLISION_PERSISTENCE, solver_mode=solver_mode, damping=1.0,
                     node_mass_fraction=float(node_mass_fraction), friction_speed=friction_speed,
@@ -738,6 +806,7 @@ class ChannelRun(ChainDriver):
         m, chain, rod = self.model, self.chain, self.problem.rod
         self.groove = m.channel == "groove"
         self.l, self.c = chain.link_lengths, chain.joint_stiffness
+        self.neg_c = -self.c
         self.gamma, self.v_f = rod.gamma, self.settings["friction_speed"]
         self.gl = self.gamma * self.l
         self.passive = isinstance(self.problem.actuation, Zero)
@@ -749,17 +818,37 @@ class ChannelRun(ChainDriver):
         self.rest_table = _RestTable(chain, self.problem.actuation, self.dt, m.drive_rest)
         self.E_xy = np.zeros((chain.N, 2))               # link axes (cos, sin) at t_n ...
         self.E = self.E_xy.view(np.complex128)[:, 0]     # ... as cos + i sin
-        # kinetic energy weights of the batch rows [vx, vy, omega]: T = (1/2) sum w v^2
-        w = np.zeros((m.n_bodies, 3))
-        w[m.rl, 0] = w[m.rl, 1] = m.mL
-        w[m.rl, 2] = m.IL
-        w[m.rn, 0] = w[m.rn, 1] = m.mN
+        # kinetic energy weights of the batch rows [a, x, y, vx, vy, omega]: T = (1/2) sum w v^2
+        w = np.zeros((m.n_bodies, _W_GET))
+        w[m.rl, 3] = w[m.rl, 4] = m.mL
+        w[m.rl, 5] = m.IL
+        w[m.rn, 3] = w[m.rn, 4] = m.mN
         self.w_kin = w
         # complex views: body row r has x + iy at 3 r and (vx + i vy or fx + i fy) at 3 r + 1
         self.z_node, self.z_node_v = _zrows(m.rn, 0), _zrows(m.rn, 1)
         self.z_link, self.z_link_v = _zrows(m.rl, 0), _zrows(m.rl, 1)
         self.z_carrier = _zrows(m.rc, 0)
         self.set_z = m.set_arr.reshape(-1)[1:-1].view(np.complex128) if self.groove else None
+        # the rows whose pose the groove write must keep (all but the carriers, when those come last)
+        rc = m.rc
+        self.pose_rows = (slice(0, rc.start) if isinstance(rc, slice) and rc.stop == m.n_bodies
+                          else slice(0, m.n_bodies))
+        self._buffers()
+
+    def _buffers(self):
+        """Work arrays of the per-step hooks, reused every step (no allocation per step); xi and the
+        guess tangents alternate between two (the previous step's stay valid)."""
+        N = self.chain.N
+        c = lambda n: np.zeros(n, dtype=np.complex128)
+        self._q, self._w, self._dq, self._tmp, self._Pc = c(N + 1), c(N + 1), c(N + 1), c(N + 1), c(N + 1)
+        self._tans = (c(N + 1), c(N + 1))
+        self._xis = (np.zeros(N + 1), np.zeros(N + 1))
+        self._guess, self._th_next = np.zeros(N + 1), np.zeros(N + 1)
+        self._Ec, self._vl, self._F = c(N), c(N), c(N)
+        self._r, self._Fl = np.zeros(N), np.zeros(N)
+        self._vm = np.zeros((self.model.n_bodies, _W_GET))
+        self._dph, self._dph2 = np.zeros(N - 1), np.zeros(N - 1)
+        self._turn = 0
 
     def _initial_state(self):
         xi = np.array(self.model.placement["xi"], dtype=float)
@@ -776,14 +865,16 @@ class ChannelRun(ChainDriver):
     # ---- the driver's hooks ----------------------------------------------------------------------
     def _observe(self) -> float:
         """The state at t_n, and the projections of the predicted node positions x_n + dt v_n.
-        Planar vectors as complex numbers x + iy (views on the batch rows): half the numpy calls."""
+        Planar vectors as complex numbers x + iy (views on the batch rows), into reused arrays."""
         m, dt, table = self.model, self.dt, self.table
         S = self.S = m.read()
         Z = self.Z = m.Z                           # x + iy at 3 r, vx + i vy at 3 r + 1
         P = self.P = Z[self.z_node]
         V = Z[self.z_node_v]
-        q = P + dt * V
-        guess = self.xi + dt * (V * self.tan_c).real
+        q = np.multiply(V, dt, out=self._q)
+        q += P                                     # x + dt v
+        guess = np.multiply(np.multiply(V, self.tan_c, out=self._w).real, dt, out=self._guess)
+        guess += self.xi                           # xi + dt (v . tangent)
         g0, g1 = guess[0], guess[-1]
         if not (table.safe_lo <= g0 <= table.safe_hi and table.safe_lo <= g1 <= table.safe_hi):
             table.ensure(min(g0, g1), max(g0, g1), self.t, self.n)
@@ -795,20 +886,26 @@ class ChannelRun(ChainDriver):
         vz = val.view(np.complex128)               # Gamma, its unit tangent, Theta + i k at the guess
         G, T = vz[:, 0], vz[:, 1]
         self.T = T
-        self.tan_c_next = T.conj()
-        dq = self.dq = q - G
+        turn = self._turn = self._turn ^ 1
+        tcn = self.tan_c_next = np.conjugate(T, out=self._tans[turn])
+        dq = self.dq = np.subtract(q, G, out=self._dq)
         # one Newton step on (q - Gamma).T = 0 from the guess: d ~ dt^2 |a| < 1e-6 m, so the
         # dropped terms (k d^2 / 2 in the foot point, k * offset in the step) are < 1e-11 m
-        d = (dq * self.tan_c_next).real
-        self.Pc = G + d * T
-        self.th_next = val[:, 4] + val[:, 5] * d
-        self.xi_next = guess + d
+        d = np.multiply(dq, tcn, out=self._tmp).real
+        if self.groove:                            # the carriers' poses at the foot points
+            Pc = self.Pc = np.multiply(T, d, out=self._Pc)
+            Pc += G
+            th_next = self.th_next = np.multiply(val[:, 5], d, out=self._th_next)
+            th_next += val[:, 4]
+        self.xi_next = np.add(guess, d, out=self._xis[turn])
         th = self.th = S[m.rl, 0]
         if self.gamma > 0:
             np.cos(th, out=self.E_xy[:, 0])
             np.sin(th, out=self.E_xy[:, 1])
-            u = self.u = (Z[self.z_link_v] * self.E.conj()).real     # sliding speed of each link along its axis
-            self.Fl = self.neg_gl * np.tanh(u / self.v_f)
+            # sliding speed of each link along its axis, and the friction F = -gamma l tanh(u / v_f)
+            u = self.u = np.multiply(Z[self.z_link_v], np.conjugate(self.E, out=self._Ec), out=self._vl).real
+            r = np.tanh(np.divide(u, self.v_f, out=self._r), out=self._r)
+            self.Fl = np.multiply(r, self.neg_gl, out=self._Fl)
         return float(self.xi[0])
 
     def _s0_dot(self) -> float:
@@ -823,13 +920,20 @@ class ChannelRun(ChainDriver):
 
     def _energy(self):
         """T from the mean of the two half-step velocities around t_n, U at x_n."""
-        S = self.S
-        Vm = S[:, 3:6] if self.S_prev is None else 0.5 * (S[:, 3:6] + self.S_prev[:, 3:6])
-        T = 0.5 * float(np.vdot(self.w_kin, Vm * Vm))
+        # whole batch rows (contiguous; the weights of the pose columns are 0): fewer, faster calls;
+        # T = (1/2) w ((v + v_prev) / 2)^2 = w (v + v_prev)^2 / 8, the same numbers (powers of 2)
+        S, Vm = self.S, self._vm
+        if self.S_prev is None:
+            np.add(S, S, out=Vm)
+        else:
+            np.add(S, self.S_prev, out=Vm)
+        Vm *= Vm
+        T = 0.125 * float(np.vdot(self.w_kin, Vm))
         th = self.th
-        dph = th[1:] - th[:-1] - self.rest
-        U = 0.5 * float(np.dot(self.c, dph * dph))
-        g = None if self.passive else -self.c * dph
+        dph = np.subtract(th[1:], th[:-1], out=self._dph)
+        dph -= self.rest
+        U = 0.5 * float(np.dot(self.c, np.multiply(dph, dph, out=self._dph2)))
+        g = None if self.passive else self.neg_c * dph
         P = -float(np.dot(self.Fl, self.u)) if self.gamma > 0 else None      # dissipation rate, >= 0
         return T, U, g, None if self.passive else self.rest, P
 
@@ -868,7 +972,8 @@ class ChannelRun(ChainDriver):
         m, dt = self.model, self.dt
         force_next = (self.n + 1) in self.force_steps
         if self.groove:
-            m.set_arr[:, 0:3] = self.S[:, 0:3]
+            rows = self.pose_rows
+            m.set_arr[rows, 0:3] = self.S[rows, 0:3]
             m.set_arr[m.rc, 0] = self.th_next
             self.set_z[self.z_carrier] = self.Pc
             if force_next:
@@ -879,10 +984,10 @@ class ChannelRun(ChainDriver):
         if not self.passive:
             self._drive(self.n)
         if self.gamma > 0:
-            F = self.Fl * self.E
+            F = np.multiply(self.Fl, self.E, out=self._F)
             self._set_friction(F)
             if force_next:
-                self.F_links = F.view(np.float64).reshape(-1, 2)
+                self.F_links = F.view(np.float64).reshape(-1, 2).copy()
         if self.need_write:
             m.write()
         t0 = _time.perf_counter()
@@ -935,7 +1040,8 @@ class PymunkOptions:
 
     channel : 'groove' (node grooves re-aimed at the centreline, default) or 'walls' (literal wall
     polylines and beads); drive : 'torque' or 'rest'; iterations : solver iterations (>= 1);
-    error_bias : fraction of a joint error left after 1 s; collision_slop [m]; friction_speed [m/s]
+    error_bias : fraction of a joint error left after 1 s (None: step_error_bias for the grooves,
+    ERROR_BIAS for the walls); collision_slop [m]; friction_speed [m/s]
     (None: from dt); safety : default dt = safety * stable_dt; wall_half_width [m] (None: min(l/4,
     2 mm)); wall_segment [m]; force_window [s] (None: one step for grooves, 10 ms for walls);
     record_dt [s] (None: every step); node_mass_fraction : share of the mass on the nodes;
@@ -944,7 +1050,7 @@ class PymunkOptions:
     channel: str = "groove"
     drive: str = "torque"
     iterations: int = ITERATIONS
-    error_bias: float = ERROR_BIAS
+    error_bias: float | None = None
     collision_slop: float = COLLISION_SLOP
     friction_speed: float | None = None
     safety: float = SAFETY
@@ -960,7 +1066,8 @@ class PymunkOptions:
         require(self.drive in DRIVES, "drive", self.drive, "'torque' or 'rest'")
         require(isinstance(self.iterations, (int, np.integer)) and not isinstance(self.iterations, bool)
                 and self.iterations >= 1, "iterations", self.iterations, "an integer >= 1")
-        require(0.0 < float(self.error_bias) < 1.0, "error_bias", self.error_bias, "in (0, 1)")
+        require(self.error_bias is None or 0.0 < float(self.error_bias) < 1.0, "error_bias", self.error_bias,
+                "in (0, 1) or None")
         require(0 < float(self.safety) <= 1, "safety", self.safety, "in (0, 1]")
         require(self.solver_mode is None or self.solver_mode in SOLVER_MODES, "solver_mode", self.solver_mode,
                 "'BASELINE', 'AUTO' or None")
@@ -973,18 +1080,21 @@ class PymunkEngine(_Engine):
     kinds = ("channel",)
     default_layout = "end-corrected"
     Options = PymunkOptions
-    dt_limit_reason = ("the smaller of the joint springs' explicit limit and the joint solver's "
+    dt_limit_reason = ("the joint springs' explicit limit, and with a fixed error_bias the joint solver's "
                        "error-correction bound (multibody.pymunk_channel.stable_dt)")
 
     def versions(self) -> dict:
         return {"pymunk": pymunk.version, "chipmunk": pymunk.chipmunk_version}
 
+    def _rule(self, problem, settings, options):
+        return _dt_rule(build_chain(problem.rod, settings.N, settings.layout), problem.rod, options.channel,
+                        options.iterations, options.error_bias, options.safety, options.friction_speed)
+
     def stable_dt(self, problem, settings, options) -> float:
-        return stable_dt(build_chain(problem.rod, settings.N, settings.layout), options.iterations,
-                         options.error_bias)
+        return self._rule(problem, settings, options)[0]
 
     def default_dt(self, problem, settings, options) -> float:
-        return options.safety * self.stable_dt(problem, settings, options)
+        return self._rule(problem, settings, options)[1]
 
     def prepare(self, problem, settings, options):
         kw = {f: getattr(options, f) for f in options.__dataclass_fields__}

@@ -202,9 +202,16 @@ def test_the_stability_limit_is_real(monkeypatch):
     assert limit < chain.stable_dt(0.0)                 # here the error correction decides
     good = pc.simulate(pb, 32, dt=0.5 * limit)
     assert good.diagnostics["energy_balance"] < 1e-3
+    # the grooves' default error correction (a fixed fraction per step) is stable at that step
+    capped = pc.simulate(pb, 32, dt=2.5 * limit)
+    assert capped.params["error_bias_rule"] == "per-step"
+    assert capped.params["error_correction"] == pytest.approx(pc.correction_cap(32), rel=1e-9)
+    # the balance's error is second order in dt here (4x at twice the step of `good`): at 5 times the
+    # step it grows ~25x (measured 24.8x) and stays a time error, not the instability of `bad` below
+    assert capped.diagnostics["energy_balance"] < 1.5 * 25 * good.diagnostics["energy_balance"]
     monkeypatch.setattr(pc, "stable_dt", lambda *a, **k: math.inf)
     try:
-        bad = pc.simulate(pb, 32, dt=2.5 * limit, gap_bound=1.0, offset_bound=1.0)
+        bad = pc.simulate(pb, 32, dt=2.5 * limit, gap_bound=1.0, offset_bound=1.0, error_bias=pc.ERROR_BIAS)
         assert bad.diagnostics["energy_balance"] > 10 * good.diagnostics["energy_balance"]
     except SimulationError:
         pass
@@ -376,3 +383,65 @@ def test_sinusoid_act_drifts_but_stays_near_the_continuum():
     for channel in ("groove", "walls"):
         tr = pc.simulate(pb, 64, "end-corrected", channel=channel, record_dt=0.01)
         assert _s0_error(tr, ref) < 0.03
+
+
+# ---- the grooves' default step (per-step error correction) -------------------------------------
+def test_default_step_rule():
+    """Where the joints' error correction set the step (snake rod, N >= 32) the default step grows
+    towards half the springs' limit with the correction per step held at correction_cap(); where
+    the springs or BETA_MAX decide (spiral rod; N <= 17) the step and error_bias are the earlier ones."""
+    snake, spiral = Rod.snake(), Rod.spiral()
+    c64 = build_chain(snake, 64)
+    assert pc.default_dt(c64, snake) == pytest.approx(0.5 * c64.stable_dt(0.0), rel=1e-12)
+    assert pc.default_dt(c64, snake) > 4 * 0.5 * pc.stable_dt(c64)
+    assert pc.stable_dt(c64, error_bias=None) == c64.stable_dt(0.0)
+    assert pc.step_error_bias(c64, pc.default_dt(c64, snake)) > pc.ERROR_BIAS
+    c32 = build_chain(snake, 32)       # the friction speed decides: v_f = FRICTION_SPEED_MAX
+    dt32 = pc.default_dt(c32, snake)
+    assert 2 * snake.gamma * dt32 / snake.rhoA == pytest.approx(pc.FRICTION_SPEED_MAX, rel=1e-12)
+    for rod, N in ((snake, 16), (spiral, 8), (spiral, 32), (spiral, 128)):
+        ch = build_chain(rod, N)
+        dt = pc.default_dt(ch, rod)
+        assert dt == 0.5 * pc.stable_dt(ch) and pc.step_error_bias(ch, dt) == pc.ERROR_BIAS
+    # ... so those runs are the earlier ones bit for bit
+    pb = spiral_active(1, t_end=0.1)
+    a, b = pc.simulate(pb, 32), pc.simulate(pb, 32, error_bias=pc.ERROR_BIAS)
+    assert a.dt == b.dt and np.array_equal(a.s0, b.s0)
+    assert a.params["error_bias_rule"] == "per-step" and b.params["error_bias_rule"] == "fixed"
+    with pytest.raises(ParameterError, match="per-step error correction"):
+        pc.simulate(sinusoid("bend", 0.01), 64, dt=1.01 * c64.stable_dt(0.0))
+
+
+def test_default_step_keeps_s0_within_the_chains_error():
+    """sinusoid-bend, N = 64, 0.5 s: the default step (4.5 times the earlier one) moves s0 by far less
+    than halving N does (measured: 0.08 % of the N = 32 to 64 change; joint gap 2.3 um, bound 0.2 mm)."""
+    pb = sinusoid("bend", t_end=0.5)
+    new = pc.simulate(pb, 64)
+    old = pc.simulate(pb, 64, error_bias=pc.ERROR_BIAS)
+    half = pc.simulate(pb, 32)
+    assert new.dt > 4 * old.dt
+    t = old.time
+    s_new, s_half = np.interp(t, new.time, new.s0), np.interp(t, half.time, half.s0)
+    d_dt = np.max(np.abs(s_new - old.s0))
+    d_N = np.max(np.abs(s_half - old.s0))
+    assert d_dt < 0.05 * d_N
+    assert new.diagnostics["max_joint_gap"] < 0.1 * new.params["gap_bound"]
+
+
+# ---- the per-step hooks' reused arrays ---------------------------------------------------------
+def test_reused_arrays_leave_the_run_unchanged():
+    """Snapshots (force steps copy the friction out of the reused arrays) and records at every step or
+    every 10 ms do not touch the trajectory; the kinetic energy of the first sample (whole batch
+    rows, zero weights on the pose columns) is sum m v^2 / 2 + I w^2 / 2 over pymunk's own bodies."""
+    pb = sinusoid("bend", t_end=0.06)
+    a = pc.simulate(pb, 16)
+    b = pc.simulate(pb, 16, snapshot_times=(0.02, 0.04), record_dt=None)
+    assert np.array_equal(a.s0, b.s0) and np.array_equal(a.s0_dot, b.s0_dot)
+    c = pc.simulate(pb, 16, record_dt=0.01)
+    assert np.array_equal(c.s0, a.s0[np.searchsorted(a.time, c.time - 1e-12)])
+    run = pc.prepare(pb, 16)
+    T_bodies = sum(0.5 * bd.mass * bd.velocity.dot(bd.velocity)
+                   + (0.5 * bd.moment * bd.angular_velocity ** 2 if math.isfinite(bd.moment) else 0.0)
+                   for bd in run.space.bodies if bd.body_type == pymunk.Body.DYNAMIC)
+    run.step()
+    assert run.energy.T == pytest.approx(T_bodies, rel=1e-12) and T_bodies > 0
