@@ -18,15 +18,15 @@ from ..continuum.rod import G_ACCEL, require
 # default; CG gives the same runs here) to a tight tolerance. The drag model's axial Coulomb
 # friction is joint frictionloss: its rows relax in FRICTION_TIMECONST dt (with MuJoCo's default
 # 0.02 s a stop takes ~0.1 s) and noslip post-processing removes the soft rows' creep once stuck.
-# The contact models' slip does not change with noslip or impratio, so they run without
-# (docs/chains-free-path.md, 1.1 and 1.4). The native chain's axial Coulomb friction is the skates'
-# elliptic-cone friction, whose soft rows let a stuck skate creep at ~R f / b (R = the normal row's
-# R / impratio): impratio 100 makes the stop as clean as the re-aimed model's (noslip does not act
-# on these rows), docs/chains-free-path.md 1.6.
+# The skates' elliptic-cone friction rows are soft: a stuck skate creeps at ~R f / b (R = the normal
+# row's R / impratio; noslip does not act on these rows). impratio 100 makes the native chain's stop
+# as clean as the re-aimed model's (docs/chains-free-path.md 1.6); the contact model's stuck chain
+# still creeps above the stall speed with 100 and stalls at its stop with 1e4, while its slip when
+# sliding and the budget's thresholds do not change (1.4).
 SOLVER = {"integrator": "discrete", "solver": "newton", "tolerance": 1e-10, "iterations": 100,
           "ls_iterations": 50, "ls_tolerance": 0.01, "noslip_tolerance": 1e-10, "impratio": 1.0}
 NOSLIP_ITERATIONS = {"drag": 3, "contact": 0, "native": 0}
-IMPRATIO = {"drag": 1.0, "contact": 1.0, "native": 100.0}
+IMPRATIO = {"drag": 1.0, "contact": 1e4, "native": 100.0}
 CONE = {"drag": "pyramidal", "contact": "elliptic", "native": "elliptic"}
 FRICTION_TIMECONST = 2.0   # x dt: relaxation time of the frictionloss rows (MuJoCo's floor, 2 dt)
 MIN_MU = 1e-5              # MuJoCo clamps friction coefficients to mjMINMU = 1e-5

@@ -123,3 +123,41 @@ def test_budget_requirement_counts_the_threshold_against_the_prediction():
     assert budget_requirement(sweep({32: 0.31, 64: 0.80, 128: 0.82}))["status"] == "fail"
     assert budget_requirement(sweep({32: 0.31, 64: 0.30, 128: 0.45}))["status"] == "fail"     # not settled
     assert budget_requirement(sweep({32: 0.31, 64: None}))["status"] == "partial"
+
+
+def test_contact_chain_stalls_when_it_stops():
+    """The contact chain on the alpha_act serpentine (N = 16, stop at 0.70-0.71 s) is 'stalled' within
+    20 ms of its s0' falling below 1e-3 m/s: the skates' soft friction rows let a stuck chain creep at
+    ~R f / b, and with impratio 1 it crept at mm/s and stalled at 1.954 s, with 100 at 1.884 s
+    (docs/chains-free-path.md 1.4). The stop itself is before 0.8 s at any impratio >= 10."""
+    from activerod.multibody import mujoco_plane
+    from activerod.multibody.mujoco_model import IMPRATIO
+    tr = mujoco_plane.simulate(get_case("serpentine").problem(t_end=2.0), 16, friction="contact")
+    assert tr.params["solver"]["impratio"] == IMPRATIO["contact"]
+    stop = float(tr.time[np.nonzero(tr.s0_dot < 1e-3)[0][0]])
+    assert tr.status == "stalled" and 0.5 < stop < 0.8
+    assert tr.diagnostics["stall_time"] - stop < 0.02
+
+
+def test_slip_threshold_runs_do_not_depend_on_impratio(monkeypatch):
+    """The run that brackets the N = 32 threshold (mu_lat = 0.42 x the requirement, 1.5 s) with the
+    model's impratio and with MuJoCo's default 1: the aligned head-path distance within 2e-5 L (what
+    halving dt moves it by near the threshold; measured 5e-6 L) and s0 within 0.1 mm (measured
+    0.05 mm): the slip while sliding is not the soft rows' creep (docs/lateral-force-budget.md)."""
+    from activerod.comparisons.cache import RunCache
+    from activerod.comparisons.study import run_specs
+    from activerod.multibody import mujoco_model
+    req = B.continuum_budget("serpentine-bend", t_end=1.5)["variants"]["paper"]["mu_lat_required"]
+    spec = B.sweep_specs("serpentine-bend", (32,), (B.RATIOS[2] * req,), 1.5)[0]
+    ext = 1.5 + B.EXTEND * CASE.resolved()["L"] / CASE.resolved()["V"]
+    refs = {"paper": reference(CASE, {"tail": "paper"}, ext)}
+    out = {}
+    for imp in (mujoco_model.IMPRATIO["contact"], 1.0):
+        monkeypatch.setitem(mujoco_model.IMPRATIO, "contact", imp)
+        res = run_specs([spec], RunCache(disabled=True))[0]
+        assert res["status"] == "completed" and res["trajectory"]["params"]["solver"]["impratio"] == imp
+        out[imp] = B.run_measures(spec, res, refs)
+    a, b = out.values()
+    assert abs(a["head_paper"]["aligned_max"] - b["head_paper"]["aligned_max"]) < 2e-5
+    assert abs(a["s0_end"] - b["s0_end"]) < 1e-4
+    assert 0.5 * B.LEVEL < a["head_paper"]["aligned_max"] < 2 * B.LEVEL      # near the threshold
