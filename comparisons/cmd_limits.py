@@ -28,13 +28,18 @@ def format_limits(out: dict) -> str:
             for k, r in d["rates"].items():
                 q = r["rate"]
                 lines.append(f"    limit's {k} ~ (l/L)^q: q = {'-' if q is None else f'{q:.2f}'} ({r['points']} c_lat)")
+    for name, cells in (out.get("skipped") or {}).items():
+        if cells:
+            lines.append(f"not run ({name}; the second-finest N resolves the tail layer, ds/l <= 1; --every-n "
+                         "runs them): " + ", ".join(f"{lay} c_lat {c:g} N = {n}" for lay, c, n in cells))
     req = out["requirement"]
     lines.append(f"requirement [{req['status']}]: {req['statement']}")
     from .requirements import tag
     for c in req["checks"]:
         lines.append(f"  [{tag(c)}] {c['statement']}: {c['detail']}" + (f" ({c['needs']})" if c.get("needs") else ""))
     cost = out["cost"]
-    lines.append(f"wall {cost['wall']:.1f} s; CPU of the runs {cost['cpu_runs']:.1f} s ({cost['cached']} cached); per N: "
+    total = f" ({cost['wall_total']:.1f} s with the metrics)" if cost.get("wall_total") is not None else ""
+    lines.append(f"wall {cost['wall']:.1f} s{total}; CPU of the runs {cost['cpu_runs']:.1f} s ({cost['cached']} cached); per N: "
                  + ", ".join(f"{n}: {d['cpu']:.1f} s / {d['runs']} runs" for n, d in cost["per_N"].items()))
     return "\n".join(lines)
 
@@ -55,10 +60,11 @@ def cmd_limits(args):
     cli._check_outputs(args, "out", "plot")
     from .limits import limit_specs
     cli._check_specs([s for name in args.case for s in
-                      limit_specs(name, sorted(set(args.links)), args.c_lat, args.layout, args.t_end)])
+                      limit_specs(name, sorted(set(args.links)), args.c_lat, args.layout, args.t_end,
+                                  prune=not args.every_n)])
     out = run_limits(tuple(args.case), tuple(sorted(set(args.links))), tuple(sorted(set(args.c_lat))),
                      tuple(args.layout), jobs=args.jobs, cache=cli._cache(args), scheduler=args.scheduler,
-                     t_end=args.t_end, progress=True)
+                     t_end=args.t_end, progress=True, prune=not args.every_n)
     print(format_limits(out))
     if args.out:
         cli._write_json(args.out, out)
@@ -68,19 +74,25 @@ def cmd_limits(args):
 
 
 def add_command(subparsers):
-    from .limits import C_LATS, HORIZONS, LAYOUTS, LINKS
+    from .limits import C_LATS, DT_MIN, HORIZONS, LAYOUTS, LINKS, RESOLVED
     c = subparsers.add_parser("limits", help="the free-path chains' double limit: N -> inf at each c_lat, then c_lat",
                               description="Runs the MuJoCo drag chain of each free-path CASE over N x c_lat for each "
                               "layout; at each c_lat the N -> infinity limit of s0 (orders over the finest three N, "
                               "Richardson where asymptotic), the stall time, and that limit against the paper's and "
                               "the tail-free continuum over the tail-layer width l/L, l = (EJ/(c_lat V))^(1/3). "
-                              "Horizons: " + ", ".join(f"{k} {v:g} s" for k, v in HORIZONS.items()) + ".")
+                              "Horizons: " + ", ".join(f"{k} {v:g} s" for k, v in HORIZONS.items()) + " (a "
+                              "stalling chain stops at its stall). Time step: the engine's default, no finer "
+                              f"than {DT_MIN:g} s. The finest N (of four or more) runs at a c_lat only where the "
+                              f"second-finest leaves the tail layer unresolved (ds/l > {RESOLVED:g}); --every-n "
+                              "runs it everywhere.")
     c.add_argument("case", nargs="+", help="free-path case(s), e.g. serpentine serpentine-bend")
     c.add_argument("--links", type=int, nargs="+", default=list(LINKS), help="N (default %(default)s)")
     c.add_argument("--c-lat", type=float, nargs="+", dest="c_lat", default=list(C_LATS),
                    help="lateral drags c_lat [N s/m^2] (default %(default)s)")
     c.add_argument("--layout", nargs="+", default=list(LAYOUTS), choices=("uniform", "end-corrected", "tiled"),
                    help="chain layouts (default %(default)s)")
+    c.add_argument("--every-n", action="store_true", dest="every_n",
+                   help="run every N at every c_lat (default: the finest N only where it is needed, above)")
     c.add_argument("--t-end", type=float, dest="t_end", help="horizon [s] (default: the case's, above)")
     c.add_argument("--jobs", type=int, default=1, help="local processes (default 1)")
     c.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask cluster at ADDRESS")

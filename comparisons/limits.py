@@ -32,6 +32,16 @@ HORIZONS = {"serpentine": 2.0, "serpentine-bend": 1.5}
 # link where that is longer
 LAYER_WIDTHS = 3.0
 REFS = {"paper": {}, "tail_free": {"tail": "free"}}
+# the study's time step: the engine's default (1e-3 s halved below the joint springs' explicit limit,
+# which falls like ds^2: 1.25e-4 s at N = 256, 3.1e-5 s at N = 512), but on serpentine-bend no finer
+# than DT_MIN: there the dt probe at N = 512 moves s0 far less than N = 256 -> 512 does; on the
+# stalling serpentine it does not (its stall is dt-sensitive at stiff drag), so it keeps the default
+# (docs/free-path-limits.md, section 5)
+DT_MIN = 1.25e-4
+DT_FLOOR_CASES = ("serpentine-bend",)
+# the finest N of the list runs at a c_lat only where the layer is unresolved (ds/l > RESOLVED) at the
+# second-finest: elsewhere the finest three N below it already lie in the resolved range
+RESOLVED = 1.0
 END_LOADS_T = 0.4          # s: the end loads' snapshot, before the alpha_act chains' stalls (>= 0.63 s)
 
 
@@ -40,19 +50,53 @@ def layer_width(params: dict, c_lat: float) -> float:
     return (float(params["EJ"]) / (float(c_lat) * float(params["V"]))) ** (1.0 / 3.0)
 
 
-def limit_specs(case_name: str, links=LINKS, c_lats=C_LATS, layouts=LAYOUTS, t_end=None, options=None) -> list:
-    """One spec per (layout, c_lat, N) of a case, MuJoCo drag chain, at the study's horizon."""
+def study_dt(case_name: str, rod, N: int, layout: str):
+    """The study's time step at N [s]: None (the engine's default), or DT_MIN on the cases of
+    DT_FLOOR_CASES where the default is finer."""
+    from ..multibody.chain import build_chain
+    from ..multibody.mujoco_plane import default_dt
+    if case_name not in DT_FLOOR_CASES or default_dt(build_chain(rod, N, layout)) >= DT_MIN:
+        return None
+    return DT_MIN
+
+
+def links_needed(links, c_lat: float, params: dict, resolved: float = RESOLVED) -> tuple:
+    """The N of the list the limit at c_lat needs: all of them, but the finest (of four or more) only
+    where the second-finest leaves the tail layer unresolved, ds/l > resolved (ds = L/N)."""
+    N = sorted(set(int(n) for n in links))
+    if len(N) < 4:
+        return tuple(N)
+    unresolved = float(params["L"]) / N[-2] / layer_width(params, c_lat) > resolved
+    return tuple(N if unresolved else N[:-1])
+
+
+def limit_specs(case_name: str, links=LINKS, c_lats=C_LATS, layouts=LAYOUTS, t_end=None, options=None,
+                prune: bool = True) -> list:
+    """One spec per (layout, c_lat, N) of a case, MuJoCo drag chain, at the study's horizon and time
+    step; prune=True leaves out the N links_needed() does not need."""
     case = get_case(case_name)
     t_end = HORIZONS.get(case_name, 2.0) if t_end is None else float(t_end)
-    specs = [make_spec(case, ENGINE, N, lay, "full", options={"friction": "drag", "c_lat": float(c), **(options or {})},
-                       t_end=t_end)
-             for lay in layouts for c in c_lats for N in links]
+    params = case.resolved()
+    rod = case.problem({}, t_end=t_end).rod
+    specs = []
+    for lay in layouts:
+        for c in c_lats:
+            for N in (links_needed(links, c, params) if prune else links):
+                specs.append(make_spec(case, ENGINE, N, lay, "full", dt=study_dt(case_name, rod, N, lay), t_end=t_end,
+                                       options={"friction": "drag", "c_lat": float(c), **(options or {})}))
     if case.study(ENGINE).finding:
         # a stalling gait: a snapshot before every stall, for the end loads (a snapshot does not
         # change a run; the case's own snapshots come after the stalls)
         for sp in specs:
             sp["snapshots"] = sorted(set(sp["snapshots"]) | {min(END_LOADS_T, sp["t_end"])})
     return specs
+
+
+def skipped_cells(case_name: str, links, c_lats, layouts) -> list:
+    """(layout, c_lat, N) of the grid that links_needed() leaves out."""
+    params = get_case(case_name).resolved()
+    return [(lay, float(c), int(N)) for lay in layouts for c in c_lats for N in sorted(set(links))
+            if N not in links_needed(links, c, params)]
 
 
 # ---- one run: s0, stall, the tail layer's dissipation -----------------------------------------
@@ -153,6 +197,42 @@ def n_limit(rows: list, asymptotic_from: int | None = None) -> dict:
     return out
 
 
+def continua_gap(case, horizon: float, n: int = 1500) -> dict:
+    """sup_t |s0_paper - s0_tail_free| [m] over [0, horizon] (a stalled continuum held at its last s0)
+    and each continuum's distance (the s0 errors' normalisation, comparisons.metrics.s0_error)."""
+    t = np.linspace(0.0, horizon, n)
+    s0 = {k: reference(case, ov, horizon).sample(np.minimum(t, reference(case, ov, horizon).t_final))[0]
+          for k, ov in REFS.items()}
+    return {"gap": float(np.max(np.abs(s0["paper"] - s0["tail_free"]))),
+            "dist": {k: max(float(np.max(np.abs(v - v[0]))), 1e-300) for k, v in s0.items()}}
+
+
+TRIANGLE_TOL = 0.02    # the errors' sup is over sampled times: a 2 % slack on the triangle inequality
+
+
+def check_triangle(limit: dict, gap: dict) -> dict:
+    """Withhold the Richardson limits of the two s0 errors where they break the triangle inequality
+    (|chain - paper| + |chain - tail-free| >= |paper - tail-free|, in metres): an error sequence
+    still bending towards its floor extrapolates past it. The finest N's value stands in, said so."""
+    lim = limit.get("limit", {})
+    keys = ("s0_err_paper", "s0_err_free")
+    if not all(k in lim for k in keys):
+        return limit
+    dist = {"s0_err_paper": gap["dist"]["paper"], "s0_err_free": gap["dist"]["tail_free"]}
+    total = sum(lim[k]["value"] * dist[k] for k in keys)
+    if total >= (1.0 - TRIANGLE_TOL) * gap["gap"]:
+        return limit
+    for k in keys:
+        if lim[k]["how"].startswith("Richardson"):
+            vals = [v for v in limit["values"][k] if math.isfinite(v)]
+            rich = limit["richardson"][k]
+            rich["note"] = (f"withheld: {lim[k]['value']:.3g} with the other error's limit is {total:.3g} m apart, "
+                            f"less than the continua's own {gap['gap']:.3g} m (triangle inequality)")
+            lim[k] = {"value": vals[-1], "how": f"finest N = {limit['links'][len(vals) - 1]}"}
+            rich["limit"] = None
+    return limit
+
+
 def gap_rate(l_over_L, gaps) -> dict:
     """Fit gap ~ C (l/L)^q over the c_lat with a finite positive gap (q > 0: the gap closes as c_lat
     grows); None with fewer than two."""
@@ -184,13 +264,14 @@ def summarise_records(case_name: str, horizon: float, params: dict, records: lis
     s0_ref = {k: float(reference(case, ov, horizon).s0[-1]) for k, ov in REFS.items()}
     out["s0_ref_end"] = s0_ref
     dist = s0_ref["paper"] - float(reference(case, {}, horizon).s0[0])
+    out["continua_gap"] = gap = continua_gap(case, horizon)
     for lay, by_c in layouts.items():
         c_lats = sorted(by_c)
         per_c = {}
         for c in c_lats:
             rows = sorted(by_c[c], key=lambda r: r["N"])
             per_c[repr(c)] = {"c_lat": c, "l": layer_width(params, c), "l_over_L": layer_width(params, c) / params["L"],
-                              "rows": rows, "limit": n_limit(rows)}
+                              "rows": rows, "limit": check_triangle(n_limit(rows), gap)}
         x = [per_c[repr(c)]["l_over_L"] for c in c_lats]
         gaps = {key: [per_c[repr(c)]["limit"].get("limit", {}).get(key, {}).get("value") for c in c_lats]
                 for key in ("s0_err_paper", "s0_err_free")}
@@ -269,18 +350,23 @@ def limits_requirement(summaries: list) -> dict:
 
 # ---- the study ---------------------------------------------------------------------------------
 def run_limits(cases=CASES, links=LINKS, c_lats=C_LATS, layouts=LAYOUTS, jobs: int = 1, cache: RunCache | None = None,
-               scheduler: str | None = None, t_end=None, progress: bool = False) -> dict:
-    """Run the double-limit study; returns {"cases": {name: summary}, "requirement", "cost"}."""
+               scheduler: str | None = None, t_end=None, progress: bool = False, prune: bool = True) -> dict:
+    """Run the double-limit study; returns {"cases": {name: summary}, "requirement", "cost", "skipped"}.
+    prune=False runs every N at every c_lat (links_needed() otherwise)."""
     cache = cache if cache is not None else RunCache(disabled=True)
-    specs = {c: limit_specs(c, links, c_lats, layouts, t_end if t_end is not None else HORIZONS.get(c))
+    specs = {c: limit_specs(c, links, c_lats, layouts, t_end if t_end is not None else HORIZONS.get(c), prune=prune)
              for c in cases}
     flat = [s for c in cases for s in specs[c]]
     t0, cpu0 = time.perf_counter(), time.process_time()
     executor = make_executor(jobs, scheduler)
+    order = run_order(flat)
     try:
-        results = run_specs(flat, cache, executor, progress=progress, desc="limits")
+        ran = run_specs([flat[i] for i in order], cache, executor, progress=progress, desc="limits")
     finally:
         executor.close()
+    results = [None] * len(flat)
+    for i, res in zip(order, ran):
+        results[i] = res
     wall = time.perf_counter() - t0
     by_case, i = {}, 0
     for c in cases:
@@ -288,8 +374,17 @@ def run_limits(cases=CASES, links=LINKS, c_lats=C_LATS, layouts=LAYOUTS, jobs: i
         by_case[c] = summarise_case(c, specs[c], results[i:i + n])
         i += n
     cost = _cost(flat, results, wall, time.process_time() - cpu0)
+    cost["wall_total"] = time.perf_counter() - t0      # with the metrics and the references
+    skipped = {c: [] if not prune else skipped_cells(c, links, c_lats, layouts) for c in cases}
     return {"cases": by_case, "requirement": limits_requirement(list(by_case.values())), "cost": cost,
-            "links": list(links), "c_lats": list(c_lats), "layouts": list(layouts)}
+            "links": list(links), "c_lats": list(c_lats), "layouts": list(layouts), "skipped": skipped}
+
+
+def run_order(specs: list) -> list:
+    """Indices of the specs, the costliest first (finest N, then longest horizon: a run's cost grows
+    faster than N), so that the pool's workers finish together instead of one running the longest
+    run alone at the end."""
+    return sorted(range(len(specs)), key=lambda i: (-specs[i]["links"], -specs[i]["t_end"]))
 
 
 def _cost(specs, results, wall, cpu_parent) -> dict:

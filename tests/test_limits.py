@@ -11,7 +11,8 @@ import pytest
 
 from activerod.comparisons import cli
 from activerod.comparisons.cmd_limits import add_command, format_limits
-from activerod.comparisons.limits import gap_rate, layer_width, limits_requirement, n_limit
+from activerod.comparisons.limits import (DT_MIN, LINKS, check_triangle, gap_rate, layer_width, limit_specs, limits_requirement,
+                                          links_needed, n_limit, run_order, skipped_cells)
 from activerod.comparisons.requirements import STATUSES
 from activerod.continuum.actuation import UserActuation
 from activerod.continuum.paths import Circle
@@ -47,6 +48,8 @@ def test_small_study_every_chain_stalls_nearer_the_tail_free_continuum(small_stu
         for r in rows:
             # the alpha_act serpentine stalls within 2 s (the paper's continuum keeps s0 = V t)
             assert r["status"] == "stalled" and 0.3 < r["stall_time"] < 2.0
+            # the run stops at its stall: no step is spent on a chain standing still
+            assert r["t_last"] == pytest.approx(r["stall_time"], abs=2 * r["dt"])
         # the sign of the gap: at N = 32 the chain is nearer the tail-free continuum than the paper's
         r32 = rows[-1]
         assert r32["s0_err_free"] < 0.6 * r32["s0_err_paper"]
@@ -117,6 +120,59 @@ def test_n_limit_richardson_and_gap_rate_on_known_sequences():
     assert lim["order_s0_err_free"]["order"] == pytest.approx(1.0)
     assert gap_rate([0.1, 0.05, 0.02], [2 * x ** 1.5 for x in (0.1, 0.05, 0.02)])["rate"] == pytest.approx(1.5)
     assert gap_rate([0.1], [1.0])["rate"] is None
+
+
+def test_the_finest_n_runs_only_where_the_second_finest_leaves_the_layer_unresolved():
+    """ds/l at N = 256 (ds = 5.1 mm): 0.24 / 0.51 / 1.09 / 2.36 for c_lat = 1e3 .. 1e6, so N = 512 runs
+    at 1e5 and 1e6 only; fewer than four N are all run."""
+    p = {"L": 1.3, "EJ": 1e-3, "V": 0.1}
+    assert [links_needed(LINKS, c, p)[-1] for c in (1e3, 1e4, 1e5, 1e6)] == [256, 256, 512, 512]
+    assert links_needed((64, 128, 512), 1e3, p) == (64, 128, 512)
+    assert links_needed((512, 32, 64, 128, 64), 1e6, p) == (32, 64, 128, 512)
+    skipped = skipped_cells("serpentine", LINKS, (1e3, 1e5), ("uniform",))
+    assert skipped == [("uniform", 1e3, 512)]
+    specs = limit_specs("serpentine", LINKS, (1e3, 1e5), ("uniform",))
+    assert [s["links"] for s in specs] == [32, 64, 128, 256, 32, 64, 128, 256, 512]
+    assert len(limit_specs("serpentine", LINKS, (1e3, 1e5), ("uniform",), prune=False)) == 10
+
+
+def test_time_step_floor_and_run_order():
+    """The engine's default dt is kept down to N = 256 (1.25e-4 s there); at N = 512 its default
+    (3.1e-5 s) is below DT_MIN and serpentine-bend runs at DT_MIN, the serpentine (whose stall is
+    dt-sensitive) at the default. The costliest runs go first."""
+    from activerod.comparisons.cases import get_case
+    from activerod.multibody.chain import build_chain
+    from activerod.multibody.mujoco_plane import default_dt
+    specs = limit_specs("serpentine-bend", (64, 256, 512), (1e5,), ("uniform",))
+    assert [s["dt"] for s in specs] == [None, None, DT_MIN]
+    rod = get_case("serpentine-bend").problem({}).rod
+    assert default_dt(build_chain(rod, 256, "uniform")) == pytest.approx(DT_MIN)
+    assert default_dt(build_chain(rod, 512, "uniform")) < DT_MIN
+    serp = limit_specs("serpentine", (64, 512), (1e5,), ("uniform",))
+    assert [s["dt"] for s in serp] == [None, None]
+    mixed = specs + serp
+    order = run_order(mixed)
+    assert [(mixed[i]["links"], mixed[i]["case"]) for i in order][:2] == [(512, "serpentine"), (512, "serpentine-bend")]
+    assert [mixed[i]["links"] for i in order] == sorted((s["links"] for s in mixed), reverse=True)
+
+
+def test_richardson_limits_that_break_the_triangle_inequality_are_withheld():
+    """Errors against two continua 1.6 mm apart (serpentine-bend's, over 0.15 m): the paper's error
+    falling at order 0.8 towards its floor extrapolates to 3.5e-4 (measured, end-corrected, c_lat =
+    1e6), which with the tail-free limit is 0.67 mm from both: impossible; the finest N stands in."""
+    gap = {"gap": 1.66e-3, "dist": {"paper": 0.15, "tail_free": 0.15}}
+    e = [0.0465, 0.0265, 0.0152]
+    rows = [{"N": n, "s0_end": 0.1 + 1 / n ** 2, "stall_time": float("nan"), "s0_err_paper": ep,
+             "s0_err_free": 0.004 + 2 / n ** 2} for n, ep in zip((128, 256, 512), e)]
+    lim = n_limit(rows)
+    assert lim["limit"]["s0_err_paper"]["how"].startswith("Richardson")
+    assert lim["limit"]["s0_err_paper"]["value"] < 0.002
+    checked = check_triangle(lim, gap)
+    assert checked["limit"]["s0_err_paper"] == {"value": 0.0152, "how": "finest N = 512"}
+    assert "triangle" in checked["richardson"]["s0_err_paper"]["note"]
+    # consistent limits are kept
+    ok = check_triangle(n_limit([dict(r, s0_err_paper=0.012 + 3 / r["N"] ** 2) for r in rows]), gap)
+    assert ok["limit"]["s0_err_paper"]["how"].startswith("Richardson")
 
 
 def test_requirement_fails_when_the_chain_is_nearer_the_paper():
