@@ -374,12 +374,15 @@ _register(Case(
                                 "continuum's with N"),
                      Check("head_path_aligned", "min", 0.01, at=(64,), layout="uniform", finding=True,
                            text="departure: at N = 64 the aligned head path is still more than 1 % of L from "
-                                "the continuum's over the period (1 % is reached near N = 128)"),
+                                "the continuum's over the period (1 % is reached at N = 128 for c_lat >= 1e5; at N = 64 "
+                                "no c_lat reaches it: docs/free-path-limits.md, section 6)"),
                      Check("force_weak_tail_free", "shrinks",
                            text="weak lateral-force error against the tail-free continuum shrinks with N"),
                      Check("force_weak", "min", 0.15, at=(64,), layout="uniform", finding=True,
-                           text="departure: the weak force error (with end loads) is above 0.15 at N = 64; the "
-                                "reference loads are small on this gait and the chain lacks the tail couple")),
+                           text="departure: the weak force error (with end loads) is above 0.15 at N = 64: at "
+                                "c_lat = 1e5 the chain's own N -> infinity limit is ~0.25 from the no-slip "
+                                "continuum (a floor of order l = (EJ/(c_lat V))^(1/3)) and ds/l = 4.4 leaves the "
+                                "tail layer unresolved (docs/free-path-limits.md, section 6)")),
         }),
         options=_m({"friction": "drag"}), continuum=_TAIL_FREE),),
 ))
