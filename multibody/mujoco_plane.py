@@ -31,6 +31,7 @@ SPEED_LIMIT = 100.0    # a link faster than SPEED_LIMIT * max(s0dot_init, 1 m/s)
 GAP_LIMIT = 0.05       # a joint gap larger than GAP_LIMIT * ds is a blow-up
 DRAG_MOMENTS = ("none", "link", "relative")   # the drag model's moment about the link centre (PlaneChain)
 STALL_SPEED = 1e-6     # m/s, s0' at or below it is a stop (a stopping chain falls from 1e-3 m/s to it in ~10 steps)
+FAST_ROWS = 64         # steps whose energy bookkeeping _Run._step_fast does at once (_Run._flush)
 ENERGY_LIMIT = 0.2     # |E - E0 - W + D| beyond ENERGY_LIMIT x (energy scale, _Run) is a blow-up (drag)
 
 _HINGE, _SLIDE = mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE
@@ -116,10 +117,10 @@ class PlaneChain:
         return [[1]] + [[i - 1, i + 1] for i in range(1, self.N - 1)] + [[self.N - 2]]
 
     def relative_rotation(self, omega):
-        """omega_i minus its neighbours' mean (the 'relative' drag moment's rate), (N,)."""
+        """omega_i minus its neighbours' mean (the 'relative' drag moment's rate), (..., N)."""
         e = np.empty_like(omega)
-        e[0], e[-1] = omega[0] - omega[1], omega[-1] - omega[-2]
-        e[1:-1] = omega[1:-1] - 0.5 * (omega[:-2] + omega[2:])
+        e[..., 0], e[..., -1] = omega[..., 0] - omega[..., 1], omega[..., -1] - omega[..., -2]
+        e[..., 1:-1] = omega[..., 1:-1] - 0.5 * (omega[..., :-2] + omega[..., 2:])
         return e
 
     def _add_link(self, spec, i):
@@ -268,9 +269,22 @@ class RestAngles:
         self.chain, self.act, self.dt, self.block = chain, actuation, float(dt), int(block)
         self.s, self.lt = chain.joint_s, chain.joint_turn_length
         self._k0 = None
+        # the Hermite basis on the block's steps, as columns (block + 1, 1)
+        h = self.block * self.dt
+        tau = np.arange(self.block + 1) / self.block
+        self._basis = tuple(b[:, None] for b in (2 * tau ** 3 - 3 * tau ** 2 + 1, (tau ** 3 - 2 * tau ** 2 + tau) * h,
+                                                 -2 * tau ** 3 + 3 * tau ** 2, (tau ** 3 - tau ** 2) * h))
 
     def _exact(self, t):
         return self.act.alpha(self.s, t) * self.lt, self.act.alpha_t(self.s, t) * self.lt
+
+    def rows(self, n: int) -> np.ndarray:
+        """Rest angles of steps n, n+1, ... to the end of n's block, the values __call__ gives them
+        ((k, N-1); block 1: step n only). The block's last row is the next block's first (a1)."""
+        if self.block == 1:
+            return self(n)[None]
+        self(n)
+        return self._table[n - self._k0:]
 
     def __call__(self, n: int, t_offset: float = 0.0) -> np.ndarray:
         """Rest angles at time n dt + t_offset."""
@@ -278,15 +292,10 @@ class RestAngles:
             return self.act.alpha(self.s, n * self.dt + t_offset) * self.lt
         k0 = (n // self.block) * self.block
         if k0 != self._k0:
-            h = self.block * self.dt
             a0, at0 = self._exact(k0 * self.dt) if self._k0 is None or k0 != self._k1 else (self._a1, self._at1)
             a1, at1 = self._exact((k0 + self.block) * self.dt)
-            tau = np.arange(self.block + 1) / self.block
-            h00 = 2 * tau ** 3 - 3 * tau ** 2 + 1
-            h10 = tau ** 3 - 2 * tau ** 2 + tau
-            h01 = -2 * tau ** 3 + 3 * tau ** 2
-            h11 = tau ** 3 - tau ** 2
-            self._table = (np.outer(h00, a0) + np.outer(h10 * h, at0) + np.outer(h01, a1) + np.outer(h11 * h, at1))
+            h00, h10, h01, h11 = self._basis
+            self._table = h00 * a0 + h10 * at0 + h01 * a1 + h11 * at1
             self._table[0], self._table[-1] = a0, a1
             self._k0, self._k1, self._a1, self._at1 = k0, k0 + self.block, a1, at1
         return self._table[n - k0]
@@ -548,8 +557,9 @@ _HEADFIRST = ": the head-first motion (headfirst) failed"
 class _Ledger(EnergyLedger):
     """The chain's energy balance E - E0 - W + D against the energy that flowed: the residual over
     max(int |dW| + |D| + E_kin(0), (1/2) sum c_j rest_j^2), the drive's own scale when it is
-    quasi-static. W (and, drag model, D) are accumulated by the step into .work, .dissipation; the
-    fixed-frame models (contact) take D from the balance, which leaves nothing to check there."""
+    quasi-static. W (and, drag model, D) are accumulated by the steps into .work, .dissipation (the
+    fast step books its buffered steps before every sample, _Run._flush); the fixed-frame models
+    (contact) take D from the balance, which leaves nothing to check there."""
 
     def __init__(self, joint_c, checked: bool):
         super().__init__()
@@ -601,9 +611,12 @@ class _Run(ChainDriver):
 
     _step_impl steps with _step_fast (drag model: the body frames re-aimed in their own coordinates)
     or _step_generic (the contact model, and the drag model through world link variables: the
-    reference the fast step is tested against). Records, energy samples and checks at record_dt
-    (and the checks at snapshots); a snapshot holds one step's shape and forces, the first step's
-    for t = 0 (the state at t = 0 carries no applied force yet)."""
+    reference the fast step is tested against). The fast step works in place on views of qpos,
+    qvel and the model's frames and keeps the rows its energy bookkeeping needs (the drive's work,
+    the dissipation), booked by _flush at the energy samples, at the end and every FAST_ROWS steps;
+    a record taken during the run holds them to the last sample. Records, energy samples and checks
+    at record_dt (and the checks at snapshots); a snapshot holds one step's shape and forces, the
+    first step's for t = 0 (the state at t = 0 carries no applied force yet)."""
 
     engine = "mujoco"
     records_slip = True
@@ -630,7 +643,19 @@ class _Run(ChainDriver):
         self._fr = None                              # the friction rows, known after the first step
         self._wn = -1
         self._stepper = self._step_fast if pc.drag else self._step_generic
+        self._buffered = pc.drag                     # _step_fast's buffers exist (_flush)
+        if pc.drag:
+            self._fast_buffers()
         self._speed_cap = SPEED_LIMIT * max(problem.s0dot_init, 1.0)
+        self._gap_cap = GAP_LIMIT * chain.ds_min
+        self._msg_speed = f"the largest link speed [m/s] (blew up: the time step dt = {dt:g} s is probably too large)"
+        self._msg_gap = (f"the largest joint gap [m] (came apart: dt = {dt:g} s too large for the joint "
+                         "constraints?)")
+        self._hl = 0.5 * pc.l
+        self._hl_head = float(self._hl[-1])
+        self._p0 = (None,)
+        self._ia = np.zeros(chain.N, dtype=complex)      # i x for _expi
+        self._m2 = np.repeat(pc.m, 2)                   # the link masses for interleaved (vx, vy)
 
     def run(self, progress: bool = False, loop: str = "fast") -> Trajectory:
         """Integrate to t_end or the stall; loop 'fast' (drag model) or 'generic' (any model)."""
@@ -640,6 +665,8 @@ class _Run(ChainDriver):
         return super().run()
 
     def trajectory(self) -> Trajectory:
+        if self._buffered and self.done:             # (the end, or a failure)
+            self._flush()
         tr = super().trajectory()
         # the snapshots at the times asked for (the t = 0 one holds the first step's shape)
         items = [it for it in self.plan.items if it["shape"] is not None]
@@ -648,17 +675,38 @@ class _Run(ChainDriver):
         return tr
 
     # ---- hooks ----
-    def _world(self):
-        """theta, centre (N, 2), vx, vy, omega at step n (formed once per step, when needed)."""
+    def _frame(self):
+        """theta, centres and centre velocities as complex numbers x + i y (N,), omega at step n,
+        formed once per step when needed: centre = p0 + e^(i phi) (q_x + i q_y) (PlaneChain.state)."""
         if self._wn != self.n:
-            th, cx, cy, vx, vy, om = self.pc.state()
-            self._w = th, np.stack([cx, cy], axis=1), vx, vy, om
+            pc = self.pc
+            Q, V = pc.Q, pc.V
+            if self._p0[0] is not pc.data:      # (the fixed-frame models are recompiled from their file)
+                self._p0 = (pc.data, pc._p0x + 1j * pc._p0y, Q[:, 0:2].view(np.complex128)[:, 0],
+                            V[:, 0:2].view(np.complex128)[:, 0])
+            _, p0, zq, zv = self._p0
+            e = self._expi(pc.phi)
+            cz = e * zq
+            cz += p0
+            self._w = pc.phi + Q[:, -1], cz, e * zv, V[:, -1].copy()
             self._wn = self.n
         return self._w
 
+    def _expi(self, x):
+        """exp(i x) (a new array): x written into the imaginary part of a zero array costs less than
+        the mixed product 1j * x and gives the same numbers."""
+        a = self._ia
+        a.imag = x
+        return np.exp(a)
+
+    def _world(self):
+        """theta, centre (N, 2), vx, vy, omega at step n."""
+        th, cz, vz, om = self._frame()
+        return th, np.stack([cz.real, cz.imag], axis=1), vz.real, vz.imag, om
+
     def _observe(self) -> float:
-        if self.n == 0:
-            th, _, vx, vy, _ = self._world()
+        if self.n == 0:      # (PlaneChain.state's numbers: s0' at t_0 enters every later s0)
+            th, _, _, vx, vy, _ = self.pc.state()
             self.rest_now = self.rest(0)
             self.s0 = float(self.problem.s0_init)
             self.s0dot = float(vx[0] * math.cos(th[0]) + vy[0] * math.sin(th[0]))
@@ -670,24 +718,27 @@ class _Run(ChainDriver):
         return self.s0dot
 
     def _head(self):
-        th, centre, *_ = self._world()
-        head = centre[-1] + 0.5 * self.pc.l[-1] * np.array([np.cos(th[-1]), np.sin(th[-1])])
-        return float(head[0]), float(head[1])
+        th, cz, *_ = self._frame()
+        t, hl = float(th[-1]), self._hl_head
+        return float(cz[-1].real) + hl * math.cos(t), float(cz[-1].imag) + hl * math.sin(t)
 
     def _slip(self) -> float:
         if self.pc.drag and self.n > 0:   # the lateral speed the drag acted on (its frame), over the axial speed
             V = self.pc.V
-            return float(np.max(np.abs(V[:, 1]) / np.maximum(np.abs(V[:, 0]), 1e-12)))
-        th, _, vx, vy, _ = self._world()
-        c, s = np.cos(th), np.sin(th)
-        return float(np.max(np.abs(vy * c - vx * s) / np.maximum(np.abs(vx * c + vy * s), 1e-12)))
+            return float((np.abs(V[:, 1]) / np.maximum(np.abs(V[:, 0]), 1e-12)).max())
+        th, _, vz, _ = self._frame()
+        u = vz * self._expi(-th)            # (axial, lateral) speeds
+        return float((np.abs(u.imag) / np.maximum(np.abs(u.real), 1e-12)).max())
 
     def _energy(self):
-        th, _, vx, vy, om = self._world()
+        if self._buffered:
+            self._flush()
+        th, _, vz, om = self._frame()
         pc = self.pc
-        vc = np.stack([vx, vy], axis=1)
-        ke = 0.5 * float(np.dot(pc.m, np.einsum("ij,ij->i", vc, vc)) + np.dot(pc.I, om * om))
-        dth = np.diff(th) - self.rest_now
+        v = vz.view(np.float64)             # vx0, vy0, vx1, ...
+        ke = 0.5 * (float(np.dot(self._m2, v * v)) + float(np.dot(pc.I, om * om)))
+        dth = th[1:] - th[:-1]
+        dth -= self.rest_now
         return ke, 0.5 * float(np.dot(pc.joint_c, dth * dth)), None, self.rest_now, None
 
     def _forces(self) -> dict:
@@ -712,20 +763,16 @@ class _Run(ChainDriver):
 
     def _check(self):
         """Blow-up checks: link speeds, joint gaps, (drag model) the energy balance."""
-        th, centre, vx, vy, _ = self._world()
-        l, dt = self.pc.l, self.dt
-        vmax = max(float(np.max(np.abs(vx))), float(np.max(np.abs(vy))))
-        tt = np.stack([np.cos(th), np.sin(th)], axis=1)
-        gaps = (centre[:-1] + 0.5 * l[:-1, None] * tt[:-1]) - (centre[1:] - 0.5 * l[1:, None] * tt[1:])
-        gap = float(np.sqrt(np.max(np.einsum("ij,ij->i", gaps, gaps))))
-        drifts = [Drift("link_speed", vmax, self._speed_cap,
-                        f"the largest link speed [m/s] (blew up: the time step dt = {dt:g} s is probably too large)")]
+        th, cz, vz, _ = self._frame()
+        vmax = float(np.abs(vz.view(np.float64)).max())            # the largest of |vx|, |vy|
+        e = self._expi(th)
+        e *= self._hl                                               # centre to head of each link
+        gap = float(np.abs((cz + e)[:-1] - (cz - e)[1:]).max())
+        drifts = [Drift("link_speed", vmax, self._speed_cap, self._msg_speed)]
         if self.n > 0:    # the gaps the steps leave (the start's is the placement's: the contact file's decimals)
-            drifts.append(Drift("max_joint_gap", gap, GAP_LIMIT * self.chain.ds_min,
-                                f"the largest joint gap [m] (came apart: dt = {dt:g} s too large for the "
-                                "joint constraints?)"))
+            drifts.append(Drift("max_joint_gap", gap, self._gap_cap, self._msg_gap))
         if self.pc.drag:
-            drifts.append(self.energy.drift(dt))
+            drifts.append(self.energy.drift(self.dt))
         return np.array([self.s0, vmax]), drifts
 
     def _step_impl(self) -> None:
@@ -795,34 +842,123 @@ class _Run(ChainDriver):
             p -= 0.5 * float(np.dot(d.efc_force[self._fr], V[:, 0] + v_ax_old))
         self.energy.dissipation += self.dt * p
 
+    def _fast_buffers(self):
+        """Views and work arrays of _step_fast (drag model): the (x, y) slide pairs of qpos and qvel
+        as complex numbers (N,), turned by exp(-i delta) in one multiplication each; rows of the
+        steps' states for the energy bookkeeping, done for FAST_ROWS steps at a time by _flush."""
+        pc, N = self.pc, self.chain.N
+        self._zq = pc.Q[:, 0:2].view(np.complex128)[:, 0]
+        self._zv = pc.V[:, 0:2].view(np.complex128)[:, 0]
+        self._h, self._om, self._vax = pc.Q[:, -1], pc.V[:, -1], pc.V[:, 0]
+        # i (-delta | phi/2) and its exp: exp(-i delta) | the frames' quaternions exp(i phi/2)
+        self._arg, self._ez = np.zeros(2 * N, dtype=complex), np.empty(2 * N, dtype=complex)
+        self._nd, self._hp = self._arg.imag[:N], self._arg.imag[N:]
+        self._rot, half = self._ez[:N], self._ez[N:]
+        self._half = half.real, half.imag
+        self._quat_wz = pc._quat[:, 0], pc._quat[:, 3]
+        self._ls = pc._lengthspring[:, 0], pc._lengthspring[:, 1]
+        self._jb = np.empty(N - 1)
+        self._phi = None                                # pc.phi, once the run has started, and its views
+        self._th_b = np.empty((FAST_ROWS, N))           # theta before each step (the drive's work)
+        self._vax_b = np.empty((FAST_ROWS, N))          # axial slide speeds before each step, re-aimed
+        self._qv_b = np.empty((FAST_ROWS, N, pc.k))     # qvel after each step
+        self._fr_b = np.empty((FAST_ROWS, N))           # the axial friction forces of each step
+        self._nb = self._jb0 = 0                        # rows filled; drive-table row of the first
+        self._dk0, self._dlen = 0, 0
+
+    def _drive_block(self, n):
+        """Tables of the drive for the steps n, n+1, ... of n's block of rest angles: rest angles R,
+        and the work dW = dC_n . dtheta_n - K_n of _drive, dC_n = c (r_n-1 - r_n) and K_n = dC_n .
+        (r_n-1 + r_n)/2, as dW = G_n . theta_n - K_n (summation by parts: G_n,k = dC_n,k-1 - dC_n,k
+        with dC_n,-1 = dC_n,N-1 = 0; the same work summed in another order)."""
+        R = self.rest.rows(n)
+        P = np.concatenate([self.rest_now[None], R[:-1]])       # the rest angles before each step
+        dC = self.pc.joint_c * (P - R)
+        G = np.zeros((len(R), self.chain.N))
+        G[:, 1:] = dC
+        G[:, :-1] -= dC
+        self._dG, self._dK = G, np.einsum("ij,ij->i", dC, 0.5 * (P + R))
+        self._dR, self._dk0, self._dlen = R, n, len(R)
+
+    def _flush(self):
+        """Book the buffered fast steps: the drive's work (_drive_block) and the dissipation of
+        _dissipate, summed over links and steps in another order."""
+        nb, pc, en = self._nb, self.pc, self.energy
+        if not nb:
+            return
+        j = slice(self._jb0, self._jb0 + nb)
+        dw = np.einsum("ij,ij->i", self._th_b[:nb], self._dG[j])
+        dw -= self._dK[j]
+        en.work += float(dw.sum())
+        en.work_abs += float(np.abs(dw).sum())
+        qv = self._qv_b[:nb]
+        sq = np.einsum("nij,nij->ij", qv, qv)          # per link and slide: sum over the steps of qvel^2
+        p_lat = pc.drag_c * sq[:, 1]
+        if pc.drag_moment == "link":
+            p_lat += pc.drag_m * sq[:, -1]
+        elif pc.drag_moment == "relative":
+            e = pc.relative_rotation(qv[:, :, -1])
+            p_lat += pc.drag_rel * np.einsum("ij,ij->j", e, e)
+        self.diss_lat_points += p_lat
+        p = float(p_lat.sum())
+        if pc.gamma > 0:
+            p -= 0.5 * float(np.vdot(self._fr_b[:nb], self._vax_b[:nb] + qv[:, :, 0]))
+        en.dissipation += self.dt * p
+        self._nb = 0
+
     def _step_fast(self, n):
-        """Step n of the drag model in the body frames' coordinates; returns s0'."""
-        pc, dt = self.pc, self.dt
-        Q, V = pc.Q, pc.V
-        h = Q[:, -1]
-        phi = pc.phi
-        rest = self._drive(n, phi + h)
+        """Step n of the drag model in the body frames' coordinates, in place on views of qpos,
+        qvel and the model's frames; returns s0'."""
+        pc = self.pc
+        j = n - self._dk0
+        if j >= self._dlen:
+            self._flush()
+            self._drive_block(n)
+            j = 0
+        i = self._nb
+        if i == FAST_ROWS:
+            self._flush()
+            i = 0
+        if i == 0:
+            self._jb0 = j
+        self.rest_now = rest = self._dR[j]
+        h, phi = self._h, pc.phi
+        if phi is not self._phi:
+            self._phi, self._dphi = phi, (phi[1:], phi[:-1])
+        np.add(phi, h, out=self._th_b[i])
         # re-aim the body frames at the drag heading theta + omega dt/2 (a frame frozen at the step's
         # start lags the rotation by omega dt: docs/chains-free-path.md); coordinates turn by -delta
-        delta = h + (0.5 * dt) * V[:, -1]
-        rot = np.exp(-1j * delta)
-        zq = (Q[:, 0] + 1j * Q[:, 1]) * rot
-        zv = (V[:, 0] + 1j * V[:, 1]) * rot
-        Q[:, 0], Q[:, 1] = zq.real, zq.imag
-        V[:, 0], V[:, 1] = zv.real, zv.imag
-        h -= delta
-        phi = pc.phi = phi + delta
-        zh = np.exp(0.5j * phi)
-        pc._quat[:, 0], pc._quat[:, 3] = zh.real, zh.imag
-        pc._lengthspring[:] = (rest - (phi[1:] - phi[:-1]))[:, None]
+        nd = self._nd                                      # -delta = -(h + omega dt/2)
+        np.multiply(self._om, -0.5 * self.dt, out=nd)
+        nd -= h
+        h += nd
+        phi -= nd
+        np.multiply(phi, 0.5, out=self._hp)
+        np.exp(self._arg, out=self._ez)                    # exp(-i delta) | exp(i phi/2)
+        rot = self._rot
+        self._zq *= rot
+        zv = self._zv
+        zv *= rot
+        qw, qz = self._quat_wz
+        qw[:], qz[:] = self._half
+        sl = np.subtract(*self._dphi, out=self._jb)
+        l0, l1 = self._ls
+        np.subtract(rest, sl, out=l0)
+        l1[:] = l0
         if n in self.force_steps:
-            self._v_old = np.stack([np.cos(phi) * zv.real - np.sin(phi) * zv.imag,
-                                    np.sin(phi) * zv.real + np.cos(phi) * zv.imag], axis=1)
-        v_ax_old = zv.real
+            c, s = np.cos(phi), np.sin(phi)
+            self._v_old = np.stack([c * zv.real - s * zv.imag, s * zv.real + c * zv.imag], axis=1)
+        self._vax_b[i] = self._vax
         t_a = _time.perf_counter()
         mujoco.mj_step(pc.model, pc.data)
         self.mj_step_time += _time.perf_counter() - t_a
-        self._dissipate(v_ax_old)
+        V = pc.V
+        self._qv_b[i] = V
+        if pc.gamma > 0:
+            if self._fr is None:
+                self._fr = self._friction_rows()
+            self._fr_b[i] = pc.data.efc_force[self._fr]
+        self._nb = i + 1
         h0 = float(h[0])
         return math.cos(h0) * float(V[0, 0]) + math.sin(h0) * float(V[0, 1])
 

@@ -5,6 +5,8 @@ moving along a circle (f = -rhoA V^2 / R), each link's momentum balance, the dra
 """
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -156,6 +158,57 @@ def test_fast_loop_agrees_with_generic_loop():
     assert abs(a.diagnostics["energy"]["dissipation"][-1] - b.diagnostics["energy"]["dissipation"][-1]) < 1e-12
     a, b = (prepare(_serpentine(0.04, "bend"), 8).run(loop=loop) for loop in ("fast", "generic"))
     assert np.max(np.abs(a.s0 - b.s0)) < 1e-12 and np.max(np.abs(a.head - b.head)) < 1e-12
+
+
+def _agree(a, b, atol=1e-12):
+    """Two runs of one model agree to round-off: records, status, the energy ledger, the snapshots."""
+    da, db = a.diagnostics, b.diagnostics
+    assert a.status == b.status and da["stall_time"] == db["stall_time"] and np.array_equal(a.time, b.time)
+    assert np.max(np.abs(a.s0 - b.s0)) < atol and np.max(np.abs(a.head - b.head)) < atol
+    # s0' and the snapshot forces are velocity differences: round-off over dt is larger
+    assert np.max(np.abs(a.s0_dot - b.s0_dot)) < 1e3 * atol
+    # the fast step sums the drive's work and the dissipation over links and steps in another order
+    for k in ("work_actuation", "friction_dissipation", "energy_scale"):
+        assert abs(da[k] - db[k]) <= 1e-10 * abs(db[k]), k
+    assert np.max(np.abs(np.subtract(da["energy"]["residual"], db["energy"]["residual"]))) < atol
+    lat_a, lat_b = np.array(da["lateral_dissipation_J"]), np.array(db["lateral_dissipation_J"])
+    assert np.max(np.abs(lat_a - lat_b)) < 1e-9 * np.max(lat_b)
+    # the largest joint gap is ~1e-7 m or less: a difference of positions that are round-off apart
+    assert abs(da["max_joint_gap_m"] - db["max_joint_gap_m"]) < 1e-6 * db["max_joint_gap_m"]
+    assert len(a.snapshots) == len(b.snapshots) > 0
+    for sa, sb in zip(a.snapshots, b.snapshots):
+        for fa, fb in ((sa.f_link, sb.f_link), (sa.tension, sb.tension)):
+            assert np.max(np.abs(fa - fb)) < 1e-8 * np.max(np.abs(fb))
+
+
+def test_fast_step_reproduces_the_generic_reference_through_a_stall():
+    """The fast step (in place on qpos, qvel and the frames; the drive's work and the dissipation
+    booked blocks of steps at a time) against the generic step (world link variables re-aimed by
+    PlaneChain.aim, everything booked every step) as the reference, both run here: the alpha_act
+    serpentine at N = 16 with axial Coulomb friction, to its stall (0.656 s)."""
+    runs = [prepare(_serpentine(0.8), 16, snapshot_times=(0.1, 0.3)).run(loop=loop) for loop in ("fast", "generic")]
+    fast, ref = runs
+    assert ref.status == "stalled" and abs(ref.time[-1] - 0.656) <= 2e-3
+    assert ref.diagnostics["work_actuation"] > 0 and ref.diagnostics["friction_dissipation"] > 0
+    _agree(fast, ref)
+
+
+@pytest.mark.parametrize("kw", [dict(drag_moment="link", rest_block=1), dict(drag_moment="relative", rest_block=7),
+                                dict(rest_block=100, record_dt=0.1)])
+def test_fast_step_reproduces_the_generic_reference_with_drag_moments(kw):
+    """The same with the drag's moment (hinge or tendon damping in the dissipation), rest-angle
+    blocks of 1 step, of 7 (not dividing the records) and of 100 with energy samples 100 steps
+    apart (more than the fast step's FAST_ROWS buffered steps): serpentine-bend without axial
+    friction (so that no link sticks: a Coulomb stick is decided by round-off, after which the two
+    runs part)."""
+    rod = dataclasses.replace(Rod.snake(), gamma=0.0)
+    from activerod.continuum.steering import serpentine
+    prob = FreePathProblem(rod, Sinusoid.with_waves(18.5, rod.L, 3), serpentine(rod, 18.5, 3, 0.1, base="bend"),
+                           s0dot_init=0.1, t_end=0.3)
+    fast, ref = (prepare(prob, 16, snapshot_times=(0.1, 0.2), stall_speed=-1.0, **kw).run(loop=loop)
+                 for loop in ("fast", "generic"))
+    assert ref.status == "completed" and ref.diagnostics["work_actuation"] != 0
+    _agree(fast, ref)
 
 
 def test_solver_settings_set_and_recorded():
