@@ -181,12 +181,15 @@ def animate_run(case, spec, result, file, fps: int = FPS, dpi: int = DPI) -> str
         raise ValueError("writing .mp4 needs ffmpeg, which is not installed; write a .gif instead")
     D = _data(case, spec, result)
     fig, art = _figure(case, spec, D)
-    if file.suffix.lower() == ".gif":
-        _write_gif(fig, art, len(D["times"]), lambda i: _draw_frame(i, case, D, art), file, fps, dpi)
-    else:
-        anim = mpla.FuncAnimation(fig, lambda i: _draw_frame(i, case, D, art), frames=len(D["times"]), blit=False)
-        anim.save(str(file), writer=mpla.FFMpegWriter(fps=fps), dpi=dpi)
-    plt.close(fig)
+    try:
+        if file.suffix.lower() == ".gif":
+            _write_gif(fig, art, len(D["times"]), lambda i: _draw_frame(i, case, D, art), file, fps, dpi)
+        else:
+            anim = mpla.FuncAnimation(fig, lambda i: _draw_frame(i, case, D, art), frames=len(D["times"]),
+                                      blit=False)
+            anim.save(str(file), writer=mpla.FFMpegWriter(fps=fps), dpi=dpi)
+    finally:
+        plt.close(fig)
     names = " and ".join(f"{lab} ({'black' if k == '' else 'grey dash-dot'})" for k, lab, _ in D["refs"])
     what = "the created path so far (dashed), " if case.kind == "free-path" else "the channel (dashed), "
     return (f"Animation ({len(D['times'])} frames over {D['times'][-1]:.3g} s) of the {spec['engine']} chain "

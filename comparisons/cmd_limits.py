@@ -74,15 +74,16 @@ def cmd_limits(args):
 
 
 def add_command(subparsers):
-    from .limits import C_LATS, DT_MIN, HORIZONS, LAYOUTS, LINKS, RESOLVED
+    from .limits import C_LATS, DT_FLOOR_CASES, DT_MIN, HORIZONS, LAYOUTS, LINKS, RESOLVED
     c = subparsers.add_parser("limits", help="the free-path chains' double limit: N -> inf at each c_lat, then c_lat",
                               description="Runs the MuJoCo drag chain of each free-path CASE over N x c_lat for each "
                               "layout; at each c_lat the N -> infinity limit of s0 (orders over the finest three N, "
                               "Richardson where asymptotic), the stall time, and that limit against the paper's and "
                               "the tail-free continuum over the tail-layer width l/L, l = (EJ/(c_lat V))^(1/3). "
                               "Horizons: " + ", ".join(f"{k} {v:g} s" for k, v in HORIZONS.items()) + " (a "
-                              "stalling chain stops at its stall). Time step: the engine's default, no finer "
-                              f"than {DT_MIN:g} s. The finest N (of four or more) runs at a c_lat only where the "
+                              "stalling chain stops at its stall). Time step: the engine's default (on "
+                              + ", ".join(DT_FLOOR_CASES) + f" no finer than {DT_MIN:g} s, where a probe showed "
+                              "that finer steps change nothing measurable). The finest N (of four or more) runs at a c_lat only where the "
                               f"second-finest leaves the tail layer unresolved (ds/l > {RESOLVED:g}); --every-n "
                               "runs it everywhere.")
     c.add_argument("case", nargs="+", help="free-path case(s), e.g. serpentine serpentine-bend")

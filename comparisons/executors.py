@@ -37,17 +37,25 @@ class PoolExecutor:
 
     # BLAS threads per worker: the jobs processes already fill the cores, and a multithreaded BLAS
     # in each of them oversubscribes the machine (a 254 x 256 lstsq of the MuJoCo start-up took 1.7 s
-    # instead of 30 ms under load). Set in this process's environment, which the spawned workers
-    # inherit, unless the user has set it; this process's own BLAS is loaded already.
+    # instead of 30 ms under load). A BLAS reads these when it loads, before any initializer could
+    # run, so they are set in this process's environment while the workers start (each submit of a
+    # busy pool starts one) and restored after; a value the user has set is kept.
     BLAS_THREADS = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
     def __init__(self, jobs: int):
         import os
         from ..multibody.engine import external_engines, load_engines
-        for k, v in self.BLAS_THREADS.items():
-            os.environ.setdefault(k, v)
         self.pool = ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn"),
                                         initializer=load_engines, initargs=(external_engines(),))
+        added = [k for k in self.BLAS_THREADS if k not in os.environ]
+        try:
+            os.environ.update({k: self.BLAS_THREADS[k] for k in added})
+            started = [self.pool.submit(os.getpid) for _ in range(jobs)]
+        finally:
+            for k in added:
+                os.environ.pop(k, None)
+        for f in started:       # every worker up (and its engines registered) before the first run
+            f.result()
 
     def map_unordered(self, fn, items):
         futs = {self.pool.submit(fn, it): i for i, it in enumerate(items)}

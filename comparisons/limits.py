@@ -224,11 +224,11 @@ def check_triangle(limit: dict, gap: dict) -> dict:
         return limit
     for k in keys:
         if lim[k]["how"].startswith("Richardson"):
-            vals = [v for v in limit["values"][k] if math.isfinite(v)]
+            finite = [(n, v) for n, v in zip(limit["links"], limit["values"][k]) if math.isfinite(v)]
             rich = limit["richardson"][k]
             rich["note"] = (f"withheld: {lim[k]['value']:.3g} with the other error's limit is {total:.3g} m apart, "
                             f"less than the continua's own {gap['gap']:.3g} m (triangle inequality)")
-            lim[k] = {"value": vals[-1], "how": f"finest N = {limit['links'][len(vals) - 1]}"}
+            lim[k] = {"value": finite[-1][1], "how": f"finest N = {finite[-1][0]}"}
             rich["limit"] = None
     return limit
 
@@ -359,14 +359,10 @@ def run_limits(cases=CASES, links=LINKS, c_lats=C_LATS, layouts=LAYOUTS, jobs: i
     flat = [s for c in cases for s in specs[c]]
     t0, cpu0 = time.perf_counter(), time.process_time()
     executor = make_executor(jobs, scheduler)
-    order = run_order(flat)
-    try:
-        ran = run_specs([flat[i] for i in order], cache, executor, progress=progress, desc="limits")
+    try:     # run_specs hands the runs out costliest first (study.estimated_cost)
+        results = run_specs(flat, cache, executor, progress=progress, desc="limits")
     finally:
         executor.close()
-    results = [None] * len(flat)
-    for i, res in zip(order, ran):
-        results[i] = res
     wall = time.perf_counter() - t0
     by_case, i = {}, 0
     for c in cases:
@@ -378,13 +374,6 @@ def run_limits(cases=CASES, links=LINKS, c_lats=C_LATS, layouts=LAYOUTS, jobs: i
     skipped = {c: [] if not prune else skipped_cells(c, links, c_lats, layouts) for c in cases}
     return {"cases": by_case, "requirement": limits_requirement(list(by_case.values())), "cost": cost,
             "links": list(links), "c_lats": list(c_lats), "layouts": list(layouts), "skipped": skipped}
-
-
-def run_order(specs: list) -> list:
-    """Indices of the specs, the costliest first (finest N, then longest horizon: a run's cost grows
-    faster than N), so that the pool's workers finish together instead of one running the longest
-    run alone at the end."""
-    return sorted(range(len(specs)), key=lambda i: (-specs[i]["links"], -specs[i]["t_end"]))
 
 
 def _cost(specs, results, wall, cpu_parent) -> dict:

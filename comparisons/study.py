@@ -399,6 +399,9 @@ def _floors(d, probes) -> dict:
     if not d["links"] or not probes:
         return out
     base = d["runs"][-1]
+    if base.get("status") == "failed":      # a partial run's metrics are no base for a floor
+        return out
+    probes = {k: pr for k, pr in probes.items() if pr.get("status") != "failed"}
     for name, e in d["errors"].items():
         parts = {}
         for kind, pr in probes.items():
@@ -430,8 +433,12 @@ def floor_probe_specs(case: Case, engine: str, specs: list, results: list | None
         spec, res = max(pairs, key=lambda sr: sr[0]["links"])
         if res is not None and (res.get("status") == "failed" or not res.get("trajectory")):
             continue
+        try:
+            dt = float(res["trajectory"]["dt"]) if res is not None else spec_dt(spec)
+        except ParameterError:       # a spec its engine refuses: its run fails and says why
+            continue
         p = dict(spec)
-        p["dt"] = 0.5 * (float(res["trajectory"]["dt"]) if res is not None else spec_dt(spec))
+        p["dt"] = 0.5 * dt
         out.append(("dt", lay, p))
         eng, _, options = settings_of(spec)
         for kind, change in eng.floor_probes(options):

@@ -24,7 +24,7 @@ from ..continuum.rod import G_ACCEL, require
 # still creeps above the stall speed with 100 and stalls at its stop with 1e4, while its slip when
 # sliding and the budget's thresholds do not change (1.4).
 SOLVER = {"integrator": "discrete", "solver": "newton", "tolerance": 1e-10, "iterations": 100,
-          "ls_iterations": 50, "ls_tolerance": 0.01, "noslip_tolerance": 1e-10, "impratio": 1.0}
+          "ls_iterations": 50, "ls_tolerance": 0.01, "noslip_tolerance": 1e-10}
 NOSLIP_ITERATIONS = {"drag": 3, "contact": 0, "native": 0}
 IMPRATIO = {"drag": 1.0, "contact": 1e4, "native": 100.0}
 CONE = {"drag": "pyramidal", "contact": "elliptic", "native": "elliptic"}

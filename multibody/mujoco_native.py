@@ -104,7 +104,7 @@ class NativeRun:
         r.step, r.s0, r.s0dot = n_end, float(S0[n_end]), float(s0dot[n_end - 1])
         r.work, r.work_abs, r.rest_now = float(W[n_end]), float(Wabs[n_end]), rest[n_end]
         r.mj_step_time = wall
-        status, message = "completed", ""
+        status, message = "completed", f"reached t_end = {r.t_end:g} s"
         if stall is not None:
             r.stall_time = n_end * r.dt
             status = "stalled"
@@ -183,7 +183,7 @@ def with_c_lat(run: NativeRun, c_lat: float) -> NativeRun:
     new.model = copy.copy(pc.model)
     new.data = mujoco.MjData(new.model)
     new.c_lat, new.drag_c = float(c_lat), float(c_lat) * pc.l
-    new.xml = None               # the file is the original's (another c_lat)
+    new.xml = new.spec = None    # the file and the spec are the original's (another c_lat): not this run's
     lat = [mujoco.mj_name2id(new.model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"lat{i}") for i in range(pc.N)]
     new.model.actuator_biasprm[lat, 2] = [_file_decimal(-c) for c in new.drag_c]
     mujoco.mj_resetDataKeyframe(new.model, new.data, 0)

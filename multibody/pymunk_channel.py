@@ -30,8 +30,9 @@ Model (both channels)
 - Longitudinal Coulomb friction gamma per unit length, per link, against the link's sliding
   velocity u = v_c . e (v_c the velocity of the link's centre, e its axis), regularised:
   F = -gamma l tanh(u / v_f) e at the link's centre; v_f = friction_speed (default
-  max(1e-3 m/s, 2 gamma dt / rhoA)). The channel cases slide at 0.05-0.5 m/s, u/v_f > 20 at the
-  default dt for N >= 16, where tanh equals Sgn to 1e-17; there is no stick phase (a rod that stops creeps at speeds
+  max(1e-3 m/s, 2 gamma dt / rhoA)). The channel cases slide at 0.05-0.5 m/s: u/v_f >= 20 at the
+  default dt for N >= 32, where tanh equals Sgn to 1e-17, and ~6 for the sinusoids at N = 16 (v_f
+  = 16.8 mm/s; tanh within 1.2e-5 of Sgn); there is no stick phase (a rod that stops creeps at speeds
   ~ v_f |F|/(gamma L)). The force is explicit: stable for dt < 2 rhoA v_f / gamma, and a
   friction_speed below twice that bound is refused.
 - Solver: Space.solver_mode SOLVER_MODE[channel] (AUTO for the walls: the same s0 bit for bit
@@ -117,8 +118,9 @@ NODE_MASS_FRACTION = 0.5
 #: BASELINE for the grooves (no contacts, nothing for AUTO to choose)
 SOLVER_MODE = {"groove": "BASELINE", "walls": "AUTO"}
 FRICTION_SPEED = 1e-3           # m/s, smallest v_f of the regularised friction tanh(u/v_f)
-FRICTION_SPEED_MAX = 5e-3       # m/s, largest default v_f the grooves' default step may bring (default_dt)
-SAFETY = 0.5                    # default dt = SAFETY * stable_dt()
+FRICTION_SPEED_MAX = 5e-3       # m/s, largest default v_f a step longer than the earlier default may bring
+                                # (default_dt; short chains keep the earlier step and its v_f)
+SAFETY = 0.5                    # default dt = SAFETY * stable_dt() (fixed error_bias), or default_dt()
 GS_STABILITY = 3.0              # the solver stays stable for beta < GS_STABILITY * iterations / N^2
 BETA_MAX = 0.3                  # ... and never beyond this (beta = 0.5 fails at N = 16)
 WALL_SEGMENT = 2.5e-4           # m, length of the walls' segments
@@ -1042,7 +1044,7 @@ class PymunkOptions:
     polylines and beads); drive : 'torque' or 'rest'; iterations : solver iterations (>= 1);
     error_bias : fraction of a joint error left after 1 s (None: step_error_bias for the grooves,
     ERROR_BIAS for the walls); collision_slop [m]; friction_speed [m/s]
-    (None: from dt); safety : default dt = safety * stable_dt; wall_half_width [m] (None: min(l/4,
+    (None: from dt); safety : default dt = safety * stable_dt (fixed error_bias; the grooves' default: default_dt()); wall_half_width [m] (None: min(l/4,
     2 mm)); wall_segment [m]; force_window [s] (None: one step for grooves, 10 ms for walls);
     record_dt [s] (None: every step); node_mass_fraction : share of the mass on the nodes;
     solver_mode : 'BASELINE' or 'AUTO' (None: SOLVER_MODE[channel])."""

@@ -12,7 +12,7 @@ import pytest
 from activerod.comparisons import cli
 from activerod.comparisons.cmd_limits import add_command, format_limits
 from activerod.comparisons.limits import (DT_MIN, LINKS, check_triangle, gap_rate, layer_width, limit_specs, limits_requirement,
-                                          links_needed, n_limit, run_order, skipped_cells)
+                                          links_needed, n_limit, skipped_cells)
 from activerod.comparisons.requirements import STATUSES
 from activerod.continuum.actuation import UserActuation
 from activerod.continuum.paths import Circle
@@ -136,7 +136,7 @@ def test_the_finest_n_runs_only_where_the_second_finest_leaves_the_layer_unresol
     assert len(limit_specs("serpentine", LINKS, (1e3, 1e5), ("uniform",), prune=False)) == 10
 
 
-def test_time_step_floor_and_run_order():
+def test_time_step_floor_and_run_cost():
     """The engine's default dt is kept down to N = 256 (1.25e-4 s there); at N = 512 its default
     (3.1e-5 s) is below DT_MIN and serpentine-bend runs at DT_MIN, the serpentine (whose stall is
     dt-sensitive) at the default. The costliest runs go first."""
@@ -150,8 +150,11 @@ def test_time_step_floor_and_run_order():
     assert default_dt(build_chain(rod, 512, "uniform")) < DT_MIN
     serp = limit_specs("serpentine", (64, 512), (1e5,), ("uniform",))
     assert [s["dt"] for s in serp] == [None, None]
+    # the pool takes the costliest first (run_specs): the serpentine's N = 512 at its default step,
+    # then serpentine-bend's at the floored one, then the rest by N
+    from activerod.comparisons.study import estimated_cost
     mixed = specs + serp
-    order = run_order(mixed)
+    order = sorted(range(len(mixed)), key=lambda i: -estimated_cost(mixed[i]))
     assert [(mixed[i]["links"], mixed[i]["case"]) for i in order][:2] == [(512, "serpentine"), (512, "serpentine-bend")]
     assert [mixed[i]["links"] for i in order] == sorted((s["links"] for s in mixed), reverse=True)
 

@@ -120,9 +120,22 @@ def test_pool_workers_run_single_threaded_blas_unless_the_user_says_otherwise(mo
     from activerod.comparisons.executors import PoolExecutor
     monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
     monkeypatch.setenv("OMP_NUM_THREADS", "2")          # the user's own choice is kept
-    ex = PoolExecutor(1)
+    ex = PoolExecutor(2)
     try:
-        got = dict(ex.map_unordered(os.getenv, ["OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS"]))
+        assert "OPENBLAS_NUM_THREADS" not in os.environ       # this process's environment is restored
+        got = list(ex.map_unordered(os.getenv, ["OPENBLAS_NUM_THREADS"] * 4 + ["OMP_NUM_THREADS"] * 4))
     finally:
         ex.close()
-    assert got == {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "2"}
+    assert sorted(set(got)) == [("OMP_NUM_THREADS", "2"), ("OPENBLAS_NUM_THREADS", "1")]
+
+
+def test_no_floor_is_measured_against_a_failed_finest_run_or_a_failed_probe():
+    from activerod.comparisons.study import _floors
+    d = {"links": [8, 16], "errors": {"s0": [0.1, 0.05]},
+         "runs": [{"status": "completed", "s0": 0.1}, {"status": "completed", "s0": 0.05}]}
+    ok = {"dt": {"status": "completed", "metrics": {"s0": 0.0501}}}
+    assert _floors(d, ok)["s0"]["value"] == pytest.approx(1e-4)
+    d["runs"][-1] = {"status": "failed", "s0": 0.05}          # a partial run's metrics
+    assert _floors(d, ok) == {}
+    d["runs"][-1] = {"status": "completed", "s0": 0.05}
+    assert _floors(d, {"dt": {"status": "failed", "metrics": {"s0": 0.07}}}) == {}
