@@ -393,7 +393,7 @@ def plot_limits(out: dict, path) -> Path:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    import matplotlib.ticker  # noqa: F401 (the minor-tick formatter)
+    from . import plots
     cases = list(out["cases"])
     fig, axes = plt.subplots(1, len(cases), figsize=(5.5 * len(cases), 4.2), squeeze=False)
     styles = {"uniform": "-", "end-corrected": "--"}
@@ -414,12 +414,17 @@ def plot_limits(out: dict, path) -> Path:
         xs = np.array([min(min(d["l_over_L"]) for d in out["cases"][c]["layouts"].values()),
                        max(max(d["l_over_L"]) for d in out["cases"][c]["layouts"].values())])
         ax.loglog(xs, 0.5 * ax.get_ylim()[0] * xs / xs[0], ":", color="grey", label="slope 1 (derived rate)")
-        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        ax.loglog([], [], "o", mfc="white", mec="0.3", ms=8, label="open: no Richardson limit, finest N")
         ax.set_xlabel("tail-layer width l / L,  l = (EJ / (c_lat V))^(1/3)")
         ax.set_ylabel("N -> inf limit of max |s0 - s0_cont| / distance")
-        ax.set_title(f"{c}: the chain's N -> inf limit at each c_lat (open: finest N)", fontsize=10)
+        ax.set_title(f"{c}: the chain's N -> inf limit at each c_lat", fontsize=10, loc="left")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7)
+        # labelled ticks at the c_lat's l/L on x (the span is often under a decade), decades or
+        # 1-2-5 on y (plots.finish_log_axis)
+        xv = sorted({float(v) for d in out["cases"][c]["layouts"].values() for v in d["l_over_L"]})
+        plots.finish_log_axis(ax.xaxis, xv)
+        plots.finish_log_axis(ax.yaxis)
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=110)
