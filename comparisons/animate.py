@@ -52,7 +52,9 @@ def _data(case, spec, result) -> dict:
     traj = Trajectory.from_dict(result["trajectory"])
     snaps = list(traj.snapshots)
     if len(snaps) < 2:
-        raise ValueError("the run recorded fewer than two snapshots: nothing to animate")
+        t2 = float(spec["snapshots"][1]) if len(spec["snapshots"]) > 1 else float("nan")
+        raise ValueError(f"the run ended ({traj.status} at t = {float(traj.time[-1]):.4g} s: {traj.message}) "
+                         f"before the second frame at t = {t2:.4g} s: nothing to animate")
     times = [float(t) for t in spec["snapshots"]]
     snap_t = np.array([s.t for s in snaps])
     study = case.study(spec["engine"], default=True)

@@ -133,5 +133,9 @@ def created_head_path(ref, t_end: float, start=None, n: int = 2000) -> np.ndarra
         xs = np.linspace(max(cp.xi_min, xi0 - 0.1 * L), min(xi1, xi0 + 0.1 * L), 4001)
         d = np.hypot(*(np.asarray(cp.point(xs)) - np.asarray(start, dtype=float)).T)
         xi0 = float(xs[int(np.argmin(d))])
+        require(xi0 < xi1, "horizon", t_end,
+                f"long enough for the continuum head to pass the chain head's start (the continuum head "
+                f"travels {xi1 - float(s0[0]) - L:.3g} m by t = {float(t_end):g} s; a chain placed on the "
+                f"curve starts its head further along than s0 + L, its chords being shorter than the arcs)")
     xi = np.linspace(xi0, xi1, n)
     return np.asarray(ref.created_path.point(xi), dtype=float)

@@ -78,3 +78,19 @@ def test_shape_metrics_see_through_a_rigid_drift():
 def test_a_head_that_does_not_move_is_refused():
     with pytest.raises(ParameterError):
         path_shape_metrics(np.zeros((5, 2)), sinusoid(), 1.3)
+
+
+def test_a_horizon_shorter_than_the_chain_heads_head_start_is_refused_with_why():
+    """A chain placed on the curve starts its head further along than s0 + L: over a horizon the
+    continuum head does not get past that start in, there is no common path to compare."""
+    from activerod.comparisons.cases import get_case
+    from activerod.comparisons.path_metrics import created_head_path
+    from activerod.comparisons.study import reference
+    case = get_case("serpentine-bend")
+    ref = reference(case, {}, 1.0)
+    L = ref.rod.L
+    s0, _, _ = ref.sample([0.0])
+    head0 = np.asarray(ref.created_path.point(np.array([float(s0[0]) + L + 0.05])))[0]   # 5 cm on
+    assert len(created_head_path(ref, 1.0, start=head0)) > 2          # V t = 0.1 m: it passes it
+    with pytest.raises(ParameterError, match="chords being shorter"):
+        created_head_path(ref, 0.3, start=head0)                       # 0.03 m: it does not
