@@ -116,6 +116,18 @@ def build_spec(chain, dt: float, kind: str, c_lat: float, contact_opts: dict, th
     return spec
 
 
+def link_inertia_and_ends(b, i: int, mass: float, inertia: float, li: float) -> None:
+    """Link body i's inertia (centred, the planar moment on every axis, at least 1e-12 kg m^2 so that
+    MuJoCo accepts it) and its end sites tail{i}, head{i} at -+li/2 along the body's x."""
+    b.explicitinertial = True
+    b.mass = float(mass)
+    b.ipos = [0.0, 0.0, 0.0]
+    Ii = max(float(inertia), 1e-12)
+    b.inertia = [Ii, Ii, Ii]
+    b.add_site(name=f"tail{i}", pos=[-0.5 * li, 0.0, 0.0])
+    b.add_site(name=f"head{i}", pos=[0.5 * li, 0.0, 0.0])
+
+
 def _add_link(spec, chain, i, phi, centre, co, vis):
     li = float(chain.link_lengths[i])
     r, h, tilt = co["skate_radius"], co["skate_half_length"], co["skate_tilt"]
@@ -123,13 +135,7 @@ def _add_link(spec, chain, i, phi, centre, co, vis):
     for name, axis in (("x", [1, 0, 0]), ("y", [0, 1, 0]), ("z", [0, 0, 1])):
         b.add_joint(name=f"{name}{i}", type=_SLIDE, axis=axis)
     b.add_joint(name=f"th{i}", type=_HINGE, axis=[0, 0, 1])
-    b.explicitinertial = True
-    b.mass = float(chain.link_mass[i])
-    b.ipos = [0.0, 0.0, 0.0]
-    Ii = max(float(chain.link_inertia[i]), 1e-12)
-    b.inertia = [Ii, Ii, Ii]
-    b.add_site(name=f"tail{i}", pos=[-0.5 * li, 0.0, 0.0])
-    b.add_site(name=f"head{i}", pos=[0.5 * li, 0.0, 0.0])
+    link_inertia_and_ends(b, i, chain.link_mass[i], chain.link_inertia[i], li)
     b.add_site(name=f"mid{i}", pos=[0.0, 0.0, 0.0])
     along_x = np.zeros(4)
     mujoco.mju_axisAngle2Quat(along_x, np.array([0.0, 1.0, 0.0]), math.pi / 2)

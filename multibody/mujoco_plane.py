@@ -15,7 +15,7 @@ import mujoco
 from ..continuum.rod import G_ACCEL, require
 from .chain import build_chain
 from .mujoco_model import (FRICTION_TIMECONST, NOSLIP_ITERATIONS, SOLVER, add_keyframe, build_spec,  # noqa: F401
-                           set_options, solver_settings)
+                           link_inertia_and_ends, set_options, solver_settings)
 from .driver import ChainDriver, Drift, EnergyLedger
 from .record import Snapshot, SimulationError, Trajectory
 
@@ -131,13 +131,7 @@ class PlaneChain:
                     solref_friction=[FRICTION_TIMECONST * self.dt, 1.0])
         b.add_joint(name=f"y{i}", type=_SLIDE, axis=[0, 1, 0], damping=float(self.drag_c[i]))
         b.add_joint(name=f"th{i}", type=_HINGE, axis=[0, 0, 1], damping=float(self.drag_m[i]))
-        b.explicitinertial = True
-        b.mass = float(self.m[i])
-        b.ipos = [0.0, 0.0, 0.0]
-        Ii = max(float(self.I[i]), 1e-12)
-        b.inertia = [Ii, Ii, Ii]
-        b.add_site(name=f"tail{i}", pos=[-0.5 * li, 0.0, 0.0])
-        b.add_site(name=f"head{i}", pos=[0.5 * li, 0.0, 0.0])
+        link_inertia_and_ends(b, i, self.m[i], self.I[i], li)
 
     def _index(self):
         m, N = self.model, self.N
