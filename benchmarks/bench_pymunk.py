@@ -6,7 +6,7 @@ Goal: loop <= 1.5 x bare at N = 64.
 Case: sinusoid-bend (alpha_bend, Rod.snake(), friction and actuation on), 0.5 s or 2000 steps,
 whichever is longer; records every step (record_dt None), no snapshots.
 
-    python benchmarks/bench_pymunk.py [--links 16 32 64] [--channel groove] [--horizon 0.5]
+    python benchmarks/bench_pymunk.py [--links 16 32 64] [--channel groove] [--horizon 0.5] [--kernel numba numpy]
     python benchmarks/bench_pymunk.py --limits          # measured stability limits vs stable_dt()
     python benchmarks/bench_pymunk.py --convergence     # passive-spiral table, N = 8..128
     python benchmarks/bench_pymunk.py --cases [--links 64]  # s0(t) against the continuum, both channels
@@ -53,7 +53,7 @@ def case_problem(name: str, t_end: float | None = None) -> ChannelProblem:
     return ChannelProblem(rod, Sinusoid.with_waves(18.5, rod.L, 3), act, 0.0, 0.1, t_end or period)
 
 
-def rates(N, channel, horizon, repeat, min_steps=2000, bare_steps=2000):
+def rates(N, channel, horizon, repeat, min_steps=2000, bare_steps=2000, kernel=None):
     """(loop steps/s, space.step steps/s inside the loop, bare steps/s, dt, steps), best of `repeat`,
     in CPU time of this process (time.process_time: the machine is shared, wall clock is not the
     cost). The horizon is stretched to min_steps steps: a short run's per-run costs are not
@@ -62,7 +62,7 @@ def rates(N, channel, horizon, repeat, min_steps=2000, bare_steps=2000):
     horizon = max(horizon, min_steps * pc.default_dt(chain, Rod.snake()))
     best = None
     for _ in range(repeat):
-        run = pc.prepare(case_problem("sinusoid-bend", horizon), N, channel=channel)
+        run = pc.prepare(case_problem("sinusoid-bend", horizon), N, channel=channel, kernel=kernel)
         c0 = time.process_time()
         while run.step():
             pass
@@ -84,12 +84,15 @@ def bench_rates(args):
     print(f"pymunk {pymunk.version} (Chipmunk {pymunk.chipmunk_version}); sinusoid-bend, {args.channel}, "
           f"{pc.ITERATIONS} iterations, end-corrected, >= {args.horizon:g} s and >= 2000 steps, "
           f"CPU time, best ratio of {args.repeat}")
-    print(f"{'N':>4} {'dt [s]':>9} {'steps':>6} {'loop steps/s':>13} {'bare steps/s':>13} "
+    print(f"{'N':>4} {'kernel':>6} {'dt [s]':>9} {'steps':>6} {'loop steps/s':>13} {'bare steps/s':>13} "
           f"{'loop us/step':>13} {'bare us/step':>13} {'loop/bare':>10} {'CPU s per sim s':>16}")
+    if "numba" in args.kernel:          # compile (or load the compiled hooks) outside the timings
+        pc.simulate(case_problem("sinusoid-bend", 0.01), 8, kernel="numba")
     for N in args.links:
-        loop, inner, bare, dt, steps = rates(N, args.channel, args.horizon, args.repeat)
-        print(f"{N:>4} {dt:9.3g} {steps:6d} {loop:13.0f} {bare:13.0f} {1e6 / loop:13.1f} {1e6 / bare:13.1f} "
-              f"{bare / loop:10.2f} {1.0 / (loop * dt):16.2f}", flush=True)
+        for kernel in args.kernel:
+            loop, inner, bare, dt, steps = rates(N, args.channel, args.horizon, args.repeat, kernel=kernel)
+            print(f"{N:>4} {kernel:>6} {dt:9.3g} {steps:6d} {loop:13.0f} {bare:13.0f} {1e6 / loop:13.1f} "
+                  f"{1e6 / bare:13.1f} {bare / loop:10.2f} {1.0 / (loop * dt):16.2f}", flush=True)
 
 
 def bench_solver_modes(args):
@@ -266,6 +269,8 @@ def main(argv=None) -> int:
     ap.add_argument("--channel", default="groove", choices=pc.CHANNELS)
     ap.add_argument("--horizon", type=float, default=0.5, help="simulated time of the rate runs, s")
     ap.add_argument("--repeat", type=int, default=3, help="best of this many runs")
+    ap.add_argument("--kernel", nargs="+", default=["numba", "numpy"], choices=pc.KERNELS,
+                    help="the per-step hooks of the rate runs: compiled (numba) and/or numpy")
     ap.add_argument("--limits", action="store_true")
     ap.add_argument("--convergence", action="store_true")
     ap.add_argument("--cases", action="store_true")

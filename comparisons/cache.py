@@ -59,6 +59,10 @@ def versions() -> dict:
         out["mujoco"] = mujoco.__version__
     except ImportError:  # pragma: no cover
         out["mujoco"] = None
+    # the pymunk chain's per-step hooks are compiled by numba when it is installed (the numpy
+    # hooks otherwise: the same numbers to round-off, multibody/pymunk_kernel.py)
+    from ..multibody.pymunk_kernel import VERSION as numba_version
+    out["numba"] = numba_version
     try:
         from importlib.metadata import version
         out["activerod"] = version("activerod")

@@ -99,6 +99,7 @@ import scipy.sparse.linalg as _spla
 
 from ..continuum.actuation import Zero
 from ..continuum.rod import ParameterError, require
+from . import pymunk_kernel as _kernel
 from .chain import build_chain
 from .driver import ChainDriver, Drift
 from .record import SimulationError, Trajectory
@@ -106,6 +107,12 @@ from .record import SimulationError, Trajectory
 CHANNELS = ("groove", "walls")
 DRIVES = ("torque", "rest")
 SOLVER_MODES = ("BASELINE", "AUTO")   # pymunk.SolverMode names
+KERNELS = ("numba", "numpy")          # the per-step hooks: compiled (multibody.pymunk_kernel) or numpy
+
+
+def default_kernel() -> str:
+    """'numba' when numba is installed, else 'numpy' (the per-step hooks; the same numbers to round-off)."""
+    return "numba" if _kernel.AVAILABLE else "numpy"
 
 #: settings that change results (all recorded in Trajectory.params)
 ITERATIONS = 30
@@ -647,7 +654,7 @@ def simulate(problem, N: int, layout: str = "end-corrected", channel: str = "gro
              iterations: int = ITERATIONS, error_bias: float | None = None,
              collision_slop: float = COLLISION_SLOP, friction_speed=None, safety: float = SAFETY,
              wall_half_width=None, wall_segment: float = WALL_SEGMENT, gap_bound=None,
-             offset_bound=None, solver_mode=None) -> Trajectory:
+             offset_bound=None, solver_mode=None, kernel=None) -> Trajectory:
     """Simulate the chain of N links in the channel of `problem` (continuum.problems.ChannelProblem).
 
     Parameters
@@ -673,6 +680,9 @@ def simulate(problem, N: int, layout: str = "end-corrected", channel: str = "gro
     gap_bound, offset_bound : largest joint gap and off-centre distance of a node [m] before the
         run stops with SimulationError (default 1e-2 l; for 'walls' the offset bound is w).
     solver_mode : pymunk's Space.solver_mode, 'BASELINE' or 'AUTO' (default SOLVER_MODE[channel]).
+    kernel : the per-step hooks, 'numba' (compiled, multibody.pymunk_kernel; the default when numba
+        is installed) or 'numpy' (the reference; the default without numba). The two agree to
+        round-off (tests/test_pymunk_kernel.py).
 
     Returns
     -------
@@ -684,7 +694,7 @@ def simulate(problem, N: int, layout: str = "end-corrected", channel: str = "gro
                    error_bias=error_bias, collision_slop=collision_slop,
                    friction_speed=friction_speed, safety=safety, wall_half_width=wall_half_width,
                    wall_segment=wall_segment, gap_bound=gap_bound, offset_bound=offset_bound,
-                   solver_mode=solver_mode).run()
+                   solver_mode=solver_mode, kernel=kernel).run()
 
 
 def prepare(problem, N: int, layout: str = "end-corrected", channel: str = "groove", dt=None,
@@ -693,13 +703,18 @@ def prepare(problem, N: int, layout: str = "end-corrected", channel: str = "groo
              iterations: int = ITERATIONS, error_bias: float | None = None,
              collision_slop: float = COLLISION_SLOP, friction_speed=None, safety: float = SAFETY,
              wall_half_width=None, wall_segment: float = WALL_SEGMENT, gap_bound=None,
-             offset_bound=None, solver_mode=None) -> "ChannelRun":
+             offset_bound=None, solver_mode=None, kernel=None) -> "ChannelRun":
     """The simulation of simulate() set up (chain placed, space built) but not run: a ChannelRun,
     whose .space is the pymunk space and .run() the simulation (once). Same parameters."""
     require(channel in CHANNELS, "channel", channel, "'groove' or 'walls'")
     require(drive in DRIVES, "drive", drive, "'torque' or 'rest'")
     solver_mode = SOLVER_MODE[channel] if solver_mode is None else solver_mode
     require(solver_mode in SOLVER_MODES, "solver_mode", solver_mode, "'BASELINE' or 'AUTO'")
+    kernel = default_kernel() if kernel is None else kernel
+    require(kernel in KERNELS, "kernel", kernel, "'numba' or 'numpy'")
+    if kernel == "numba" and not _kernel.AVAILABLE:
+        raise ParameterError("invalid parameter kernel = 'numba': numba is not installed "
+                             "(pip install numba, or kernel='numpy')")
     rod, path = problem.rod, problem.path
     require(rod.rhoA > 0, "rod.rhoA", rod.rhoA, "> 0 kg/m (the chain needs mass)")
     chain = build_chain(rod, N, layout)
@@ -756,6 +771,7 @@ def prepare(problem, N: int, layout: str = "end-corrected", channel: str = "groo
                     safety=safety, stable_dt=limit, wall_half_width=w if channel == "walls" else None,
                     wall_segment=wall_segment if channel == "walls" else None, gap_bound=gap_bound,
                     offset_bound=offset_bound, force_window=float(force_window),
+                    kernel=kernel, numba=_kernel.VERSION if kernel == "numba" else None,
                     pymunk=pymunk.version, chipmunk=pymunk.chipmunk_version)
     table = _PathTable(path, lo - 0.05 * rod.L, hi + 0.05 * rod.L)
     model = _Model(chain, problem, channel, settings, table)
@@ -836,6 +852,19 @@ class ChannelRun(ChainDriver):
         self.pose_rows = (slice(0, rc.start) if isinstance(rc, slice) and rc.stop == m.n_bodies
                           else slice(0, m.n_bodies))
         self._buffers()
+        self.compiled = self.settings["kernel"] == "numba"
+        if self.compiled:                # row indices and float views for multibody.pymunk_kernel
+            idx = np.arange(m.n_bodies)
+            self._k_rows = tuple(np.ascontiguousarray(idx[r]) for r in (m.rl, m.rn, m.rc))
+            self._k_pose_n = self.pose_rows.stop
+            self._k_gl = np.ascontiguousarray(self.gl, dtype=float)
+            self._k_friction = bool(self.gamma > 0)
+            pair = lambda z: z.view(np.float64).reshape(-1, 2)
+            self._k_tans = tuple(pair(t) for t in self._tans)
+            self._k_dq, self._k_Pc = pair(self._dq), pair(self._Pc)
+            self._k_th = np.zeros(chain.N)
+            self._k_g, self._k_rest = np.zeros(chain.N - 1), np.full(chain.N - 1, np.nan)   # last energy sample's
+            self._k_u = np.zeros(chain.N)
 
     def _buffers(self):
         """Work arrays of the per-step hooks, reused every step (no allocation per step); xi and the
@@ -857,7 +886,8 @@ class ChannelRun(ChainDriver):
         th_c = self.problem.path.theta(xi)
         self.xi = xi                                     # projections of the current node positions
         cs, sn = np.cos(th_c), np.sin(th_c)
-        self.tan_c = cs - 1j * sn                        # conjugate tangents near there (the next guess)
+        self.tan_c = self._tans[0]                       # conjugate tangents near there (the next guess)
+        self.tan_c[:] = cs - 1j * sn
         self.normals = np.stack([-sn, cs], axis=1)       # grooves' normals in the last step
         self.rest = self.chain.rest_angles(self.problem.actuation, 0.0)   # rest angles in force at t_n
         self.F_links = np.zeros((self.chain.N, 2))       # friction on the links in the last step
@@ -866,8 +896,41 @@ class ChannelRun(ChainDriver):
 
     # ---- the driver's hooks ----------------------------------------------------------------------
     def _observe(self) -> float:
-        """The state at t_n, and the projections of the predicted node positions x_n + dt v_n.
-        Planar vectors as complex numbers x + iy (views on the batch rows), into reused arrays."""
+        """The state at t_n, and the projections of the predicted node positions x_n + dt v_n:
+        one compiled call (multibody.pymunk_kernel.observe, kernel 'numba') or the numpy hooks
+        below (kernel 'numpy', the reference)."""
+        if not self.compiled:
+            return self._observe_numpy()
+        m, table = self.model, self.table
+        S = self.S = m.read()
+        self.Z = m.Z
+        rl, rn, rc = self._k_rows
+        old, turn = self._turn, self._turn ^ 1
+        self._turn = turn
+        xi_next = self._xis[turn]
+        while True:
+            st = _kernel.observe(S, rl, rn, rc, self.dt, self.xi, self._k_tans[old], table.coef, table.x0,
+                                 table.inv_h, table.safe_lo, table.safe_hi, self.groove, self._k_friction,
+                                 self._k_gl, self.v_f, self._k_pose_n, self._guess, xi_next, self._k_tans[turn],
+                                 self._k_dq, self._th_next, self._k_th, self._k_u, self._Fl, self._k_Pc, m.set_arr)
+            if st == _kernel.OK:
+                break
+            if st == _kernel.OUT_OF_TABLE:          # an end node near the table's end: widen it, again
+                V = self.Z[self.z_node_v]
+                g = (V[[0, -1]] * self.tan_c[[0, -1]]).real * self.dt + self.xi[[0, -1]]
+                table.ensure(float(g.min()), float(g.max()), self.t, self.n)
+                continue
+            raise SimulationError(f"pymunk chain N = {self.chain.N}: non-finite node positions (blow-up)",
+                                  self.t, self.n)
+        self.P = self.Z[self.z_node]
+        self.tan_c_next = self._tans[turn]
+        self.dq, self.Pc, self.th_next, self.xi_next = self._dq, self._Pc, self._th_next, xi_next
+        self.th, self.u, self.Fl = self._k_th, self._k_u, self._Fl
+        return float(self.xi[0])
+
+    def _observe_numpy(self) -> float:
+        """_observe in numpy: planar vectors as complex numbers x + iy (views on the batch rows),
+        into reused arrays."""
         m, dt, table = self.model, self.dt, self.table
         S = self.S = m.read()
         Z = self.Z = m.Z                           # x + iy at 3 r, vx + i vy at 3 r + 1
@@ -922,6 +985,13 @@ class ChannelRun(ChainDriver):
 
     def _energy(self):
         """T from the mean of the two half-step velocities around t_n, U at x_n."""
+        if self.compiled:        # the drive's work is added to the ledger here (EnergyLedger: .work)
+            S = self.S
+            T, U, P, dW = _kernel.energy(S, S if self.S_prev is None else self.S_prev, self.w_kin, self.th,
+                                         self.rest, self.c, self.Fl, self.u, self._k_friction, self._dph,
+                                         self._k_g, self._k_rest, not self.passive)
+            self.energy.work += dW
+            return T, U, None, None, P if self.gamma > 0 else None
         # whole batch rows (contiguous; the weights of the pose columns are 0): fewer, faster calls;
         # T = (1/2) w ((v + v_prev) / 2)^2 = w (v + v_prev)^2 / 8, the same numbers (powers of 2)
         S, Vm = self.S, self._vm
@@ -973,6 +1043,24 @@ class ChannelRun(ChainDriver):
         """Drive the step from t_n: carriers, rest angles at t_n + dt, friction; then space.step."""
         m, dt = self.model, self.dt
         force_next = (self.n + 1) in self.force_steps
+        if self.compiled:                          # poses and friction are in set_arr already (_observe)
+            if force_next:
+                th_n = self.th_next
+                self.normals = np.stack([-np.sin(th_n), np.cos(th_n)], axis=1)
+                if self.gamma > 0:
+                    self.F_links = self.Fl[:, None] * np.stack([np.cos(self.th), np.sin(self.th)], axis=1)
+            self.tan_c = self.tan_c_next
+            if not self.passive:
+                self._drive(self.n)
+            if self.need_write:
+                m.write()
+            t0 = _time.perf_counter()
+            m.space.step(dt)
+            self.step_seconds += _time.perf_counter() - t0
+            self.s0_prev = float(self.xi[0])
+            self.S_prev = self.S
+            self.xi = self.xi_next
+            return
         if self.groove:
             rows = self.pose_rows
             m.set_arr[rows, 0:3] = self.S[rows, 0:3]
