@@ -1,6 +1,6 @@
 """A 16-member c_lat sweep at N = 64 (mujoco-native, serpentine-bend): batched through
-mujoco.rollout (run_specs(batch=True), the path `activerod sweep` takes) against the same sweep
-through the local process pool. Prints wall times and their ratio (measured in one run), and where
+mujoco.rollout on --jobs threads (run_specs(batch=True), the path `activerod sweep` takes) against
+the same sweep through the local process pool of --jobs workers. Prints wall times and their ratio (measured in one run), and where
 one member's time goes on each path (preparation, drive table, rollout, replay of the records).
 
 Run: python benchmarks/bench_sweep.py [--links 64] [--members 16] [--t-end 1.0] [--jobs 2]
@@ -14,7 +14,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
-from activerod.comparisons.cache import RunCache
+from activerod.comparisons.cache import RunCache, run_key
 from activerod.comparisons.cases import get_case
 from activerod.comparisons.executors import make_executor
 from activerod.comparisons.study import make_spec, run_specs
@@ -60,12 +60,15 @@ def main(argv=None):
     c_lats = np.logspace(4, 6, a.members)
     specs = [make_spec(case, "mujoco-native", a.links, "uniform", "quick", None, None, {"c_lat": float(c)}, a.t_end)
              for c in c_lats]
+    # one-time costs of the process (imports, the code hash in the cache key) outside both timings
+    run_key(specs[0])
     t0 = time.perf_counter()
-    batched = run_specs(specs, RunCache(disabled=True), batch=True)
+    batched = run_specs(specs, RunCache(disabled=True), batch=True, batch_threads=a.jobs)
     t_batch = time.perf_counter() - t0
     ex = make_executor(a.jobs)
     try:
-        run_specs(specs[:1], RunCache(disabled=True), ex)      # start the workers outside the timing
+        # start every worker (its imports and first model) outside the timing
+        run_specs(specs[:a.jobs], RunCache(disabled=True), ex)
         t0 = time.perf_counter()
         pooled = run_specs(specs, RunCache(disabled=True), ex)
         t_pool = time.perf_counter() - t0
@@ -76,6 +79,15 @@ def main(argv=None):
     print(f"{a.members} members, N = {a.links}, t_end = {a.t_end} s: batched {t_batch:.2f} s, "
           f"process pool ({a.jobs} jobs) {t_pool:.2f} s, pool / batched = {t_pool / t_batch:.2f}; "
           f"largest s0 difference {worst:.2e} m")
+    # one core: the members one by one (the serial executor, --jobs 1) against batched on one thread
+    t0 = time.perf_counter()
+    run_specs(specs, RunCache(disabled=True), batch=True, batch_threads=1)
+    t_b1 = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    run_specs(specs, RunCache(disabled=True))
+    t_s1 = time.perf_counter() - t0
+    print(f"one core (--jobs 1): batched on 1 thread {t_b1:.2f} s, one by one {t_s1:.2f} s, "
+          f"one by one / batched = {t_s1 / t_b1:.2f}")
     problem = case.problem(t_end=a.t_end)
     one = _one_member(problem, a.links, float(c_lats[a.members // 2]))
     tot = sum(one.values())

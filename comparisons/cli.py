@@ -336,8 +336,10 @@ def cmd_sweep(args):
     _check_outputs(args, "out", "plot")
     ex = _executor(args)
     try:
-        # members of an engine that batches (mujoco-native) run as one rollout per chain size
-        results = run_specs(specs, _cache(args), ex, progress=True, desc="sweep", batch=True)
+        # members of an engine that batches (mujoco-native) run as one rollout per chain size on
+        # --jobs threads; on a Dask cluster (--scheduler) the cluster runs them one by one
+        results = run_specs(specs, _cache(args), ex, progress=True, desc="sweep", batch=not args.scheduler,
+                            batch_threads=args.jobs)
     finally:
         ex.close()
     table = [_sweep_row(case, engine, spec, sw, run_metrics(case, spec, res))
@@ -501,7 +503,10 @@ def build_parser():
 
     c = sub.add_parser("sweep", help="a parameter grid, one table",
                        description="Runs every combination of --grid values (case parameters such as EJ or "
-                       "zeta, or links, dt, c_lat, layout) and writes one table (CSV or JSON by extension).")
+                       "zeta, or links, dt, c_lat, layout) and writes one table (CSV or JSON by extension). "
+                       "An engine that batches (mujoco-native) rolls the members of one chain size out "
+                       "together on --jobs threads (members differing only by c_lat share their preparation); "
+                       "with --scheduler the cluster runs them one by one.")
     add_case(c)
     add_engine(c, links_required=False)
     c.add_argument("--grid", action="append", required=True, metavar="NAME=v1,v2",

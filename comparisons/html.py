@@ -297,6 +297,9 @@ def write_html(doc: dict, out_dir: Path, single_file: bool = False) -> Path:
     if doc.get("cpu_by_engine"):
         h.append("<p class='small'>CPU time by engine (new runs) [s]: " + html.escape(", ".join(
             f"{k} {x:.2f}" for k, x in doc["cpu_by_engine"].items())) + "</p>")
+    if doc.get("wall_by_phase"):
+        h.append("<p class='small'>Wall time by phase [s]: " + html.escape(", ".join(
+            f"{k} {x:.1f}" for k, x in doc["wall_by_phase"].items())) + "</p>")
     h.append("</body></html>")
     path = out_dir / "report.html"
     path.write_text("\n".join(h))

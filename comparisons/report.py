@@ -2,7 +2,8 @@
 
 Outputs in DIR: report.html (the figures beside it, referenced; with single_file, embedded), metrics.json
 and the figures as PNG files (and a GIF per free-path finding). metrics.json schema (version 1):
-  {"schema": 1, "tier", "generated", "wall_time", "cpu_by_engine": {engine: s}, "versions", "machine",
+  {"schema": 1, "tier", "generated", "wall_time", "wall_by_phase": {phase: s} (set-up, runs, figures
+   and checks, cross-case sections, summary), "cpu_by_engine": {engine: s}, "versions", "machine",
    "overall": {"status": STATUS, "counts": {"pass": n, "partial": n, "not-checked": n, "fail": n}},
    "passed": bool (no requirement failed and no run failed), "failures": [text], "findings": [text],
    "goals": [text], "glossary": {metric: {"name", "label", "definition", "units", "good", "group"}},
@@ -362,11 +363,23 @@ def validate(quick=False, out="report", jobs=2, cases=None, engines=None, schedu
            "versions": versions(), "machine": machine(), "cases": {}, "failures": [], "findings": [], "goals": []}
     plan, idle = _plan(selected, engines, tier)
     ex = make_executor(jobs, scheduler)
+    phases, t_phase = {}, time.perf_counter()
+
+    def phase(name):                   # wall time of each phase [s], in the summary and metrics.json
+        nonlocal t_phase
+        now = time.perf_counter()
+        phases[name] = now - t_phase
+        t_phase = now
+
+    phase("set-up")
     try:
         results, probes, cpu = _run_all(plan, tier, cache, ex)
+        phase("runs")
         tasks = _tasks(plan, results, probes, selected, engines, tier, cache)
         done = _postprocess_all(tasks, cache, ex, cpu)
+        phase("figures and checks")
         extra = _extra_sections(out_dir, tier, jobs, cache, ex, engines, limits)
+        phase("cross-case sections")
     finally:
         ex.close()
     _assemble(doc, selected, tasks, done, idle, out_dir)
@@ -383,10 +396,13 @@ def validate(quick=False, out="report", jobs=2, cases=None, engines=None, schedu
     doc["passed"] = not doc["failures"]
     doc["glossary"] = _glossary(doc)
     doc["cpu_by_engine"] = cpu
+    phase("summary")
+    doc["wall_by_phase"] = phases
     doc["wall_time"] = time.perf_counter() - t_start
     print_report_summary(doc)          # the verdicts reach the terminal before any file is written
-    print(f"wall time {doc['wall_time']:.1f} s; CPU by engine (new runs): " +
-          ", ".join(f"{k} {v:.1f} s" for k, v in cpu.items()))
+    print(f"wall time {doc['wall_time']:.1f} s ("
+          + ", ".join(f"{k} {v:.1f}" for k, v in phases.items()) + "); CPU by engine (new runs): "
+          + ", ".join(f"{k} {v:.1f} s" for k, v in cpu.items()))
     with open(out_dir / "metrics.json", "w") as fh:
         json.dump(jsonable(doc), fh, indent=1)
     page = write_html(jsonable(doc), out_dir, single_file=single_file)

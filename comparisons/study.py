@@ -112,10 +112,10 @@ def _progress(total, desc, enabled):
     return tqdm(total=total, desc=desc, unit="run", file=sys.stderr, disable=not sys.stderr.isatty())
 
 
-def _batched(specs: list, todo: list) -> tuple:
+def _batched(specs: list, todo: list, threads: int = 1) -> tuple:
     """Run the specs of engines that batch (Engine.batches), grouped by chain size, one call per
-    group of two or more; returns ({index: result}, the indices left for the executor). A group
-    whose batch raises goes back to the executor, run by run."""
+    group of two or more on `threads` threads; returns ({index: result}, the indices left for the
+    executor). A group whose batch raises goes back to the executor, run by run."""
     from ..multibody.engine import get_engine
     groups = {}
     for i in todo:
@@ -131,7 +131,8 @@ def _batched(specs: list, todo: list) -> tuple:
             cases = [get_case(specs[i]["case"]) for i in idx]
             problems = [c.problem(specs[i]["overrides"], t_end=specs[i]["t_end"]) for c, i in zip(cases, idx)]
             triples = [settings_of(specs[i]) for i in idx]
-            trajs = get_engine(engine).run_batch(problems, [t[1] for t in triples], [t[2] for t in triples])
+            trajs = get_engine(engine).run_batch(problems, [t[1] for t in triples], [t[2] for t in triples],
+                                                 threads=threads)
         except Exception:   # the batch as a whole failed: its runs go one by one, each with its own message
             continue
         wall, cpu = (time.perf_counter() - t0) / len(idx), (time.process_time() - cpu0) / len(idx)
@@ -159,9 +160,10 @@ def estimated_cost(spec: dict) -> float:
 
 
 def run_specs(specs: list, cache: RunCache, executor=None, progress: bool = False, desc="runs",
-              batch: bool = False) -> list:
+              batch: bool = False, batch_threads: int = 1) -> list:
     """Results for specs in order, from the cache where possible; new results are cached at once.
-    batch=True runs the specs of engines that batch (a sweep at one N) as one call per chain size."""
+    batch=True runs the specs of engines that batch (a sweep at one N) as one call per chain size,
+    on batch_threads threads in this process."""
     results = [None] * len(specs)
     todo = []
     for i, spec in enumerate(specs):
@@ -175,7 +177,7 @@ def run_specs(specs: list, cache: RunCache, executor=None, progress: bool = Fals
     if bar is not None:
         bar.update(len(specs) - len(todo))
     if batch and todo:
-        done, todo = _batched(specs, todo)
+        done, todo = _batched(specs, todo, batch_threads)
         for i, res in done.items():
             res["cached"] = False
             cache.put(run_key(specs[i]), res)

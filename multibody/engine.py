@@ -24,9 +24,10 @@ The contract, in order (scipy's OdeSolver is the model):
     makes it a multibody.driver.ChainDriver subclass (public step() over its _step_impl(), the
     records, snapshots, energy ledger and checks done once for every engine);
  7. ``diagnostics(trajectory)`` -> :class:`Diagnostics`, the engine's own record under common names;
- 8. optionally ``batches = True`` and ``run_batch(problems, settings, options)``: several runs of one
-    chain size at once (a sweep over c_lat, EJ, ...), in one call; studies use it where the engine
-    offers it and fall back to one run each (the local pool or Dask) where it raises.
+ 8. optionally ``batches = True`` and ``run_batch(problems, settings, options, threads=1)``: several
+    runs of one chain size at once (a sweep over c_lat, EJ, ...), in one call on up to `threads`
+    threads; `activerod sweep` uses it on local cores where the engine offers it (threads = --jobs)
+    and falls back to one run each (the local pool) where it raises.
 SI units throughout.
 """
 from __future__ import annotations
@@ -168,8 +169,9 @@ class Engine:
 
     batches: ClassVar[bool] = False   # run_batch() is implemented
 
-    def run_batch(self, problems, settings, options) -> list:
-        """Trajectories of several runs of one chain size (lists of equal length), one call."""
+    def run_batch(self, problems, settings, options, threads: int = 1) -> list:
+        """Trajectories of several runs of one chain size (lists of equal length), one call on up to
+        `threads` threads."""
         raise NotImplementedError(f"engine {self.name!r} does not batch runs")
 
     def diagnostics(self, trajectory) -> Diagnostics:

@@ -202,10 +202,10 @@ def simulate(problem, N: int, layout: str = "uniform", c_lat: float = C_LAT, **k
     return prepare(problem, N, layout, c_lat, **kw).run()
 
 
-BATCH_THREADS = 2      # rollout threads of a batched sweep (the machine's cores)
+BATCH_THREADS = 2      # rollout threads of run_batch() by default (the machine's 2 cores)
 
 
-def run_batch(runs, nthread: int = 2) -> list:
+def run_batch(runs, nthread: int = BATCH_THREADS) -> list:
     """Roll several prepared NativeRuns of one chain size out together through mujoco.rollout on
     `nthread` threads (their models may differ in parameters, e.g. c_lat); returns their
     Trajectories. Each run goes to its own t_end (the longest sets the batch's steps)."""
@@ -290,9 +290,9 @@ class NativeEngine(Engine):
 
     batches = True
 
-    def run_batch(self, problems, settings, options) -> list:
-        """One mujoco.rollout over the prepared runs (one chain size; c_lat, EJ, ... may differ).
-        Members that differ only by c_lat share one preparation (with_c_lat)."""
+    def run_batch(self, problems, settings, options, threads: int = 1) -> list:
+        """One mujoco.rollout over the prepared runs (one chain size; c_lat, EJ, ... may differ) on
+        `threads` threads. Members that differ only by c_lat share one preparation (with_c_lat)."""
         runs, prepared = [], {}
         for pr, st, op in zip(problems, settings, options):
             self.check(pr, st, op)
@@ -302,7 +302,7 @@ class NativeEngine(Engine):
             else:
                 prepared[key] = self.prepare(pr, st, op)
                 runs.append(prepared[key])
-        trajs = run_batch(runs, nthread=BATCH_THREADS)
+        trajs = run_batch(runs, nthread=max(1, int(threads)))
         for tr in trajs:
             tr.engine = self.name
             tr.params = dict(tr.params, engine=self.name, batched=True)

@@ -46,7 +46,10 @@ get/set_space_bodies, column order asserted at import against pymunk.batch.get_b
 project the nodes and drive the next step. Planar vectors are complex numbers x + iy (views on the
 batch rows), and the rest angles are evaluated for 64 steps at a time when the actuation takes an
 array of times (checked bit for bit against one call per step), to keep per-step numpy calls few;
-the hooks compute into work arrays allocated once (ChannelRun._buffers).
+the hooks compute into work arrays allocated once (ChannelRun._buffers). With numba installed
+(kernel 'numba', the default then) the projection, carriers, friction and energy sample run as
+compiled functions (multibody.pymunk_kernel), one call each per step, the same arithmetic as the
+numpy hooks (kernel 'numpy', kept as the reference; the two agree to round-off).
 
 Time step
 ---------

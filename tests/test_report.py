@@ -11,6 +11,9 @@ def test_validate_writes_report_metrics_and_figures(quick, quick_cache_dir, tmp_
     assert rc == 0, capsys.readouterr().out
     doc = json.loads((out / "metrics.json").read_text())
     assert doc["schema"] == 1 and doc["tier"] == "quick" and doc["passed"] is True
+    ph = doc["wall_by_phase"]      # where the time went: the phases add up to the wall time
+    assert list(ph) == ["set-up", "runs", "figures and checks", "cross-case sections", "summary"]
+    assert all(v >= 0 for v in ph.values()) and abs(sum(ph.values()) - doc["wall_time"]) < 0.5
     counts = doc["overall"]["counts"]
     assert sum(counts.values()) == 4 and counts["fail"] == 0 and doc["overall"]["status"] in ("pass", "partial")
     assert set(doc["cases"]) == {"spiral-passive", "serpentine"}

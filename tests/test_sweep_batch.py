@@ -27,3 +27,15 @@ def test_engines_without_batching_run_one_by_one():
     specs = [make_spec(case, "mujoco", 16, "uniform", "quick", None, None, {"c_lat": c}, 0.05) for c in (1e4, 1e5)]
     res = run_specs(specs, RunCache(disabled=True), batch=True)
     assert [r["status"] for r in res] == ["completed", "completed"] and not any(r.get("batched") for r in res)
+
+
+def test_batched_sweep_does_not_depend_on_its_threads():
+    """The rollout threads (--jobs) change who steps a member, not its numbers."""
+    case = get_case("serpentine-bend")
+    specs = [make_spec(case, "mujoco-native", 16, "uniform", "quick", None, None, {"c_lat": c}, 0.1)
+             for c in (1e4, 3e4, 1e5)]
+    one = run_specs(specs, RunCache(disabled=True), batch=True, batch_threads=1)
+    two = run_specs(specs, RunCache(disabled=True), batch=True, batch_threads=2)
+    for a, b in zip(one, two):
+        assert a["batched"] and b["batched"]
+        assert np.array_equal(a["trajectory"]["s0"], b["trajectory"]["s0"])
