@@ -1052,35 +1052,13 @@ class ChannelRun(ChainDriver):
                 self.normals = np.stack([-np.sin(th_n), np.cos(th_n)], axis=1)
                 if self.gamma > 0:
                     self.F_links = self.Fl[:, None] * np.stack([np.cos(self.th), np.sin(self.th)], axis=1)
-            self.tan_c = self.tan_c_next
-            if not self.passive:
-                self._drive(self.n)
-            if self.need_write:
-                m.write()
-            t0 = _time.perf_counter()
-            m.space.step(dt)
-            self.step_seconds += _time.perf_counter() - t0
-            self.s0_prev = float(self.xi[0])
-            self.S_prev = self.S
-            self.xi = self.xi_next
-            return
-        if self.groove:
-            rows = self.pose_rows
-            m.set_arr[rows, 0:3] = self.S[rows, 0:3]
-            m.set_arr[m.rc, 0] = self.th_next
-            self.set_z[self.z_carrier] = self.Pc
-            if force_next:
-                self.normals = np.stack([-np.sin(self.th_next), np.cos(self.th_next)], axis=1)
+        else:
+            self._set_numpy(force_next)
         # the tangent at the guess serves the next guess: its angle differs from the foot's by
         # k d ~ 1e-5 rad, an error of the next guess the Newton step removes
         self.tan_c = self.tan_c_next
         if not self.passive:
             self._drive(self.n)
-        if self.gamma > 0:
-            F = np.multiply(self.Fl, self.E, out=self._F)
-            self._set_friction(F)
-            if force_next:
-                self.F_links = F.view(np.float64).reshape(-1, 2).copy()
         if self.need_write:
             m.write()
         t0 = _time.perf_counter()
@@ -1089,6 +1067,22 @@ class ChannelRun(ChainDriver):
         self.s0_prev = float(self.xi[0])
         self.S_prev = self.S
         self.xi = self.xi_next
+
+    def _set_numpy(self, force_next):
+        """The numpy hooks' writes of a step: the bodies' and carriers' poses (grooves), the friction."""
+        m = self.model
+        if self.groove:
+            rows = self.pose_rows
+            m.set_arr[rows, 0:3] = self.S[rows, 0:3]
+            m.set_arr[m.rc, 0] = self.th_next
+            self.set_z[self.z_carrier] = self.Pc
+            if force_next:
+                self.normals = np.stack([-np.sin(self.th_next), np.cos(self.th_next)], axis=1)
+        if self.gamma > 0:
+            F = np.multiply(self.Fl, self.E, out=self._F)
+            self._set_friction(F)
+            if force_next:
+                self.F_links = F.view(np.float64).reshape(-1, 2).copy()
 
     def _set_friction(self, F):
         if self.groove:                            # rows [a, x, y, fx, fy, t]: fx + i fy at 3 r + 1
