@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from . import plots
+from .reference import s0_of
 from .cache import RunCache
 from .study import reference, run_specs
 
@@ -98,7 +99,7 @@ def _figure(case, spec, D):
         art["rod" + k] = ax.plot([], [], label=label, **{**st, "lw": 2.2})[0]
         art["tail" + k] = ax.plot([], [], "o", color=st["color"], ms=6, mfc="white", mew=1.5)[0]
         sel = tt <= r.t_final
-        a_t.plot(tt[sel], r.sample(tt[sel])[0], label=label, **st)
+        a_t.plot(tt[sel], s0_of(r, tt[sel])[0], label=label, **st)
     art["chain"] = ax.plot([], [], "-o", color="tab:blue", ms=2, lw=1.0,
                            label=f"chain N = {spec['links']} ({spec['layout']})")[0]
     art["tailc"] = ax.plot([], [], "o", color="tab:blue", ms=6, mfc="white", mew=1.5, label="tails (open dots)")[0]

@@ -17,6 +17,7 @@ from ..continuum.rod import G_ACCEL, require
 from .cache import RunCache
 from .cases import get_case
 from .path_metrics import created_head_path, path_shape_metrics
+from .reference import s0_of
 from .study import make_spec, reference, run_specs
 
 CASE = "serpentine-bend"
@@ -172,7 +173,7 @@ def run_measures(spec: dict, result: dict, refs: dict) -> dict:
     out.update(t_last=float(traj.time[-1]), s0_end=float(traj.s0[-1]),
                slip_ratio_max=float(np.max(traj.slip)), slip_ratio_mean=float(np.mean(traj.slip)))
     for tail, ref in refs.items():
-        s_ref, _, _ = ref.sample([min(float(spec["t_end"]), ref.t_final)])
+        s_ref, _ = s0_of(ref, [min(float(spec["t_end"]), ref.t_final)])
         out[f"s0_ref_{tail}"] = float(s_ref[0])
     v = _lateral_speeds(traj.snapshots, traj.dt)
     if v.size:

@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from .reference import s0_of
 from .requirements import requirement
 
 
@@ -114,7 +115,7 @@ def continuum_residuals(case, p, sol, fields) -> dict:
     out = {}
     if case.analytic_s0 is not None:
         tt = np.linspace(0.0, sol.t_final, 801)
-        s0 = sol.sample(tt)[0]
+        s0 = s0_of(sol, tt)[0]
         out["s0_vs_analytic_over_L"] = float(np.max(np.abs(s0 - case.analytic_s0(p, tt))) / p["L"])
     for name in case.extra_residuals:
         out.update(RESIDUALS[name](case, p, sol, fields))

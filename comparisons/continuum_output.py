@@ -9,7 +9,7 @@ import time
 import numpy as np
 
 from .checks import continuum_residuals
-from .reference import solve_continuum
+from .reference import s0_of, solve_continuum
 
 SNAP_TOL = 1e-9   # relative: snapshot times this close to the solution's end are taken at its end
 
@@ -23,7 +23,7 @@ def continuum_output(case, overrides=None, times=None, n_panels=400, n_time=801)
     params = case.resolved(overrides)
     T = sol.t_final
     tt = np.linspace(0.0, T, n_time)
-    s0, v, _ = sol.sample(tt)
+    s0, v = s0_of(sol, tt)
     # a stop event lands within round-off of the horizon (t = 15.99999999998 s for t_end = 16 s):
     # a snapshot time within SNAP_TOL of the end of the solution is taken at its end
     tol = SNAP_TOL * max(1.0, abs(T))

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from . import plots
+from .reference import s0_of
 from .study import reference
 
 # the paper's captions (Cicconofri & DeSimone 2015), as plain text
@@ -155,7 +156,7 @@ def s0_figure(case, engine, summary, specs, results, refs, file) -> str:
     ref_rows = []
     for key, label, r in refs:
         tt = np.linspace(0.0, r.t_final, 600)
-        ref_rows.append((key, label, tt, r.sample(tt)[0], r.t_final if r.status == "stalled" else None))
+        ref_rows.append((key, label, tt, s0_of(r, tt)[0], r.t_final if r.status == "stalled" else None))
     metrics_of = {}
     for lay, d in summary["layouts"].items():
         for n, m in zip(d["links"], d["runs"]):

@@ -16,6 +16,7 @@ import numpy as np
 from .cache import RunCache
 from .cases import get_case
 from .convergence import observed_order, richardson
+from .reference import s0_of
 from .requirements import requirement
 from .study import jsonable, make_executor, make_spec, reference, run_metrics, run_specs
 
@@ -201,7 +202,7 @@ def continua_gap(case, horizon: float, n: int = 1500) -> dict:
     """sup_t |s0_paper - s0_tail_free| [m] over [0, horizon] (a stalled continuum held at its last s0)
     and each continuum's distance (the s0 errors' normalisation, comparisons.metrics.s0_error)."""
     t = np.linspace(0.0, horizon, n)
-    s0 = {k: reference(case, ov, horizon).sample(np.minimum(t, reference(case, ov, horizon).t_final))[0]
+    s0 = {k: s0_of(reference(case, ov, horizon), np.minimum(t, reference(case, ov, horizon).t_final))[0]
           for k, ov in REFS.items()}
     return {"gap": float(np.max(np.abs(s0["paper"] - s0["tail_free"]))),
             "dist": {k: max(float(np.max(np.abs(v - v[0]))), 1e-300) for k, v in s0.items()}}

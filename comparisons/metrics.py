@@ -28,8 +28,8 @@ N_WINDOWS = 8
 
 
 def _interp_ref_s0(ref, times):
-    s0, v, _ = ref.sample(times)
-    return s0, v
+    from .reference import s0_of
+    return s0_of(ref, times)
 
 
 def subsample(times, n_max=1500):

@@ -13,6 +13,7 @@ import numpy as np
 from scipy.signal import savgol_filter
 
 from ..continuum.rod import require
+from .reference import s0_of
 
 #: default spacing of the arc-length resampling, as a fraction of L
 SPACING = 1.0 / 1000
@@ -125,7 +126,7 @@ def created_head_path(ref, t_end: float, start=None, n: int = 2000) -> np.ndarra
     start: a chain head's initial position [m]; the path then starts at its nearest point within
     0.1 L of xi = s0(0) + L (a chain placed with its nodes on the curve has its head further along
     than s0 + L: each chord is shorter than its arc by about k^2 l^3/24)."""
-    s0, _, _ = ref.sample([0.0, min(float(t_end), ref.t_final)])
+    s0, _ = s0_of(ref, [0.0, min(float(t_end), ref.t_final)])
     L = ref.rod.L
     xi0, xi1 = float(s0[0]) + L, float(s0[-1]) + L
     if start is not None:

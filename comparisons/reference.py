@@ -1,8 +1,11 @@
 """The continuum reference for a problem: dispatch to the channel or the free-path solver.
 
-Solutions share one protocol: .status, .message, .t_final, .state(t), .sample(times), .fields(t).
+Solutions share one protocol: .status, .message, .t_final, .state(t), .sample(times), .fields(t);
+the built-in ones also .s0_at(times) (s0, s0' for many times at once, s0_of).
 """
 from __future__ import annotations
+
+import numpy as np
 
 from ..continuum.problems import ChannelProblem, FreePathProblem
 
@@ -27,3 +30,14 @@ def solve_continuum(problem, **options):
         opts.update(options)
         return solve_free_path(problem, perturb=problem.perturb, **opts)
     raise TypeError(f"not a continuum problem: {problem!r}")
+
+
+def s0_of(ref, times):
+    """Arrays s0, s0' of a reference at the given times: its vectorised s0_at when it has one (the
+    built-in solutions: the same numbers as sample(), without sample()'s s0'' evaluation per time),
+    else sample()'s first two arrays."""
+    f = getattr(ref, "s0_at", None)
+    if f is not None:
+        return f(times)
+    s0, v, _ = ref.sample(times)
+    return np.asarray(s0), np.asarray(v)

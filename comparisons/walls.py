@@ -10,6 +10,7 @@ import numpy as np
 
 from . import plots
 from .cache import RunCache
+from .reference import s0_of
 from .study import make_spec, reference, run_metrics, run_specs
 
 REPRESENTATIONS = ("groove", "walls")
@@ -56,7 +57,7 @@ def walls_figure(case, specs, results, file) -> str:
     fig, axes = plots.new_figure(2, 2, width=11.0, height=7.2)
     (a_s0, a_v), (a_f, a_df) = axes
     tt = np.linspace(0.0, ref.t_final, 600)
-    s_ref, v_ref, _ = ref.sample(tt)
+    s_ref, v_ref = s0_of(ref, tt)
     plots.note(fig, a_v.plot(tt, v_ref, "k-", lw=1.8, label="continuum")[0], "the continuum (black)")
     trajs = {}
     for rep, spec, res in zip(REPRESENTATIONS, specs, results):

@@ -147,6 +147,22 @@ class ChannelSolution:
         out = np.array([self.state(float(t))[:3] for t in times])
         return out[:, 0], out[:, 1], out[:, 2]
 
+    def s0_at(self, times):
+        """Arrays s0, s0' at the given times, each segment's dense output evaluated for all its times
+        at once (state()'s s0 and s0' to round-off; no s0'')."""
+        t = np.atleast_1d(np.asarray(times, dtype=float))
+        s, v = np.empty(t.shape), np.empty(t.shape)
+        # state()'s segment: the first with t < t1 (half-open), else the last
+        k = np.minimum(np.searchsorted([seg.t1 for seg in self.segments], t, side="right"), len(self.segments) - 1)
+        for j in np.unique(k):
+            seg, m = self.segments[int(j)], k == j
+            if seg.mode == 0:
+                s[m], v[m] = seg.s0_stuck, 0.0
+            else:
+                y = np.asarray(seg.sol(t[m])).reshape(-1, int(m.sum()))
+                s[m], v[m] = y[0], y[1]
+        return s, v
+
     def fields(self, t: float, n_panels: int = 400) -> Fields:
         s0, v, a, phi_f = self.state(t)
         m = self.model

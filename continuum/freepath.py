@@ -705,6 +705,29 @@ class FreePathSolution:
         out = np.array([self.state(float(t))[:3] for t in np.atleast_1d(times)])
         return out[:, 0], out[:, 1], out[:, 2]
 
+    def s0_at(self, times):
+        """Arrays s0, s0' at the given times: state()'s cubic Hermite interpolants evaluated for all
+        times at once (no s0'', whose force integral between steps dominates sample()'s cost)."""
+        t = np.atleast_1d(np.asarray(times, dtype=float))
+        bad = ~(np.isfinite(t) & (t >= -1e-12) & (t <= self.t_final + 1e-9 * max(1.0, self.t_final)))
+        if bad.any():
+            self._check_t(float(t[bad][0]))
+        t = np.clip(t, 0.0, self.t_final)
+        if self.n_steps == 0:
+            return np.full(t.shape, float(self.s0[0])), np.full(t.shape, float(self.s0_dot[0]))
+        i = np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, self.n_steps - 1)
+        t0, t1 = self.t[i], self.t[i + 1]
+        h = t1 - t0
+        a, b = self.s0[i], self.s0[i + 1]
+        va, vb = self.s0_dot[i], self.s0_dot[i + 1]
+        tau = (t - t0) / h
+        s = CreatedPath._hermite(tau, h, a, va, b, vb, 0)
+        v = CreatedPath._hermite(tau, h, va, self.s0_ddot[i], vb, self.s0_ddot[i + 1], 0)
+        lo, hi = t - t0 <= 1e-9 * h, t1 - t <= 1e-9 * h        # an instant within round-off of a step
+        s = np.where(lo, a, np.where(hi, b, s))
+        v = np.where(lo, va, np.where(hi, vb, v))
+        return s, v
+
     def fields(self, t: float, n_panels: int = 400) -> Fields:
         """N, H, f, M and the body's shape at t (continuum.fields.reconstruct on the created path).
 

@@ -202,7 +202,7 @@ def _report(out_dir):
     """metrics.json without what changes from run to run (times, the generation date)."""
     def strip(x):
         if isinstance(x, dict):
-            return {k: strip(v) for k, v in x.items() if k not in ("wall_time", "generated", "cpu_by_engine")}
+            return {k: strip(v) for k, v in x.items() if k not in ("wall_time", "wall_by_phase", "generated", "cpu_by_engine")}
         if isinstance(x, list):
             return [strip(v) for v in x]
         return x
