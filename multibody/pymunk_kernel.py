@@ -29,7 +29,14 @@ OK, OUT_OF_TABLE, NON_FINITE = 0, 1, 2      # status of observe()
 
 
 def _jit(f):
-    return f if _nb is None else _nb.njit(cache=True, nogil=True, error_model="numpy")(f)
+    """numba.njit, cached on disk beside the module (or numba's user-wide cache); where neither is
+    writable numba refuses cache=True at decoration, and the function compiles in each process."""
+    if _nb is None:
+        return f
+    try:
+        return _nb.njit(cache=True, nogil=True, error_model="numpy")(f)
+    except RuntimeError:                # "cannot cache function ...: no locator available"
+        return _nb.njit(nogil=True, error_model="numpy")(f)
 
 
 @_jit
