@@ -60,9 +60,13 @@ def versions() -> dict:
     except ImportError:  # pragma: no cover
         out["mujoco"] = None
     # the pymunk chain's per-step hooks are compiled by numba when it is installed (the numpy
-    # hooks otherwise: the same numbers to round-off, multibody/pymunk_kernel.py)
-    from ..multibody.pymunk_kernel import VERSION as numba_version
-    out["numba"] = numba_version
+    # hooks otherwise: the same numbers to round-off, multibody/pymunk_kernel.py); read from the
+    # package's metadata, not by importing it (seconds) in every process that keys a run
+    from importlib.metadata import PackageNotFoundError, version
+    try:
+        out["numba"] = version("numba")
+    except PackageNotFoundError:
+        out["numba"] = None
     try:
         from importlib.metadata import version
         out["activerod"] = version("activerod")

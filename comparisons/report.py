@@ -363,7 +363,7 @@ def validate(quick=False, out="report", jobs=2, cases=None, engines=None, schedu
            "versions": versions(), "machine": machine(), "cases": {}, "failures": [], "findings": [], "goals": []}
     plan, idle = _plan(selected, engines, tier)
     ex = make_executor(jobs, scheduler)
-    phases, t_phase = {}, time.perf_counter()
+    phases, t_phase = {}, t_start
 
     def phase(name):                   # wall time of each phase [s], in the summary and metrics.json
         nonlocal t_phase

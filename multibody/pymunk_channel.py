@@ -911,7 +911,7 @@ class ChannelRun(ChainDriver):
         old, turn = self._turn, self._turn ^ 1
         self._turn = turn
         xi_next = self._xis[turn]
-        while True:
+        for _ in range(3):                          # a rebuilt table holds the guesses: one retry suffices
             st = _kernel.observe(S, rl, rn, rc, self.dt, self.xi, self._k_tans[old], table.coef, table.x0,
                                  table.inv_h, table.safe_lo, table.safe_hi, self.groove, self._k_friction,
                                  self._k_gl, self.v_f, self._k_pose_n, self._guess, xi_next, self._k_tans[turn],
@@ -919,11 +919,14 @@ class ChannelRun(ChainDriver):
             if st == _kernel.OK:
                 break
             if st == _kernel.OUT_OF_TABLE:          # an end node near the table's end: widen it, again
-                V = self.Z[self.z_node_v]
-                g = (V[[0, -1]] * self.tan_c[[0, -1]]).real * self.dt + self.xi[[0, -1]]
-                table.ensure(float(g.min()), float(g.max()), self.t, self.n)
+                g0, g1 = float(self._guess[0]), float(self._guess[-1])     # the kernel's own guesses
+                table.ensure(min(g0, g1), max(g0, g1), self.t, self.n)
                 continue
             raise SimulationError(f"pymunk chain N = {self.chain.N}: non-finite node positions (blow-up)",
+                                  self.t, self.n)
+        else:
+            raise SimulationError(f"pymunk chain N = {self.chain.N}: the path table does not cover the nodes' "
+                                  f"guesses [{self._guess[0]:.6g}, {self._guess[-1]:.6g}] m after rebuilding",
                                   self.t, self.n)
         self.P = self.Z[self.z_node]
         self.tan_c_next = self._tans[turn]
@@ -1171,7 +1174,7 @@ class PymunkEngine(_Engine):
                        "error-correction bound (multibody.pymunk_channel.stable_dt)")
 
     def versions(self) -> dict:
-        return {"pymunk": pymunk.version, "chipmunk": pymunk.chipmunk_version}
+        return {"pymunk": pymunk.version, "chipmunk": pymunk.chipmunk_version, "numba": _kernel.VERSION}
 
     def _rule(self, problem, settings, options):
         return _dt_rule(build_chain(problem.rod, settings.N, settings.layout), problem.rod, options.channel,

@@ -47,16 +47,18 @@ def observe(S, rl, rn, rc, dt, xi, tan_c, coef, x0, inv_h, lo, hi, groove, frict
     poses at the foot points and the bodies' poses into set_arr; the links' angles, axial sliding
     speeds u and, when `friction`, Fl = -gamma l tanh(u / v_f) (gl = gamma l),
     with the friction force (Fl cos th, Fl sin th) into set_arr. pose_n: rows 0..pose_n-1 keep
-    their pose. Returns OK, OUT_OF_TABLE (an end node's guess outside [lo, hi]: rebuild the table
-    and call again) or NON_FINITE (a NaN or inf in the state)."""
+    their pose. Returns OK, OUT_OF_TABLE (an end node's guess outside [lo, hi]; both ends'
+    guesses are then in guess[0] and guess[-1]: rebuild the table over them and call again) or
+    NON_FINITE (a NaN or inf in the state)."""
     M = rn.shape[0]
-    for j in (0, M - 1):
-        r = rn[j]
-        g = (S[r, 3] * tan_c[j, 0] - S[r, 4] * tan_c[j, 1]) * dt + xi[j]
-        if not (g == g and abs(g) < math.inf):
-            return NON_FINITE
-        if not (lo <= g <= hi):
-            return OUT_OF_TABLE
+    r0, r1 = rn[0], rn[M - 1]
+    g0 = (S[r0, 3] * tan_c[0, 0] - S[r0, 4] * tan_c[0, 1]) * dt + xi[0]
+    g1 = (S[r1, 3] * tan_c[M - 1, 0] - S[r1, 4] * tan_c[M - 1, 1]) * dt + xi[M - 1]
+    if not (g0 == g0 and g1 == g1 and abs(g0) < math.inf and abs(g1) < math.inf):
+        return NON_FINITE
+    if not (lo <= g0 <= hi and lo <= g1 <= hi):
+        guess[0], guess[M - 1] = g0, g1
+        return OUT_OF_TABLE
     n_tab = coef.shape[0]
     for j in range(M):
         r = rn[j]

@@ -46,12 +46,12 @@ def _assert_same_run(a, b, force_tol=1e-9):
 @pytest.mark.parametrize("channel", ["groove", "walls"])
 def test_compiled_hooks_give_the_numpy_run(channel):
     """Snake rod in the sinusoid with friction and the bending drive, N = 32: s0, heads, energies and
-    snapshot forces of the two kernels agree to round-off (measured: s0 7e-17 m, forces 4e-12 of
-    their size for the grooves)."""
+    snapshot forces of the two kernels agree to round-off (measured: s0 7e-17 m, forces 1e-12 of
+    their size for the grooves and 5e-13 for the walls)."""
     a, b = _pair(_sinusoid(0.25), 32, channel=channel, snapshot_times=(0.1, 0.2))
     assert a.params["kernel"] == "numpy" and b.params["kernel"] == "numba"
     assert b.params["numba"] == pymunk_kernel.VERSION and a.params["numba"] is None
-    _assert_same_run(a, b, force_tol=1e-9 if channel == "groove" else 1e-6)
+    _assert_same_run(a, b)
 
 
 def test_compiled_hooks_passive_spiral_to_its_stop():
