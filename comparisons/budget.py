@@ -213,18 +213,29 @@ def threshold(mu_lats, errors, level: float = LEVEL) -> dict:
 
 
 # ---- the sweep ---------------------------------------------------------------------------------
+def sweep_budget_item(case_name: str = CASE, tier: str = "full", horizon=None, overrides=None) -> dict:
+    """The continuum_budget arguments slip_sweep needs (continuum_budgets' item)."""
+    plan = TIERS[tier]
+    return {"case": case_name, "overrides": overrides, "t_end": float(horizon or plan["horizon"]),
+            "samples": plan["samples"]}
+
+
 def slip_sweep(case_name: str = CASE, tier: str = "full", links=None, ratios=None, horizon=None, dt: float = DT,
-               overrides=None, cache: RunCache | None = None, executor=None, progress: bool = False) -> dict:
+               overrides=None, cache: RunCache | None = None, executor=None, progress: bool = False,
+               budget: dict | None = None) -> dict:
     """The contact chain over mu_lat = ratio x mu_lat_required (the paper's model over the horizon)
     at each N; per N the measures of every run and the thresholds of the aligned head-path distance
-    (against the paper's and the tail-free created paths) and their ratio to both predictions."""
+    (against the paper's and the tail-free created paths) and their ratio to both predictions.
+    budget: continuum_budget(case_name, overrides, horizon, samples of the tier), when computed
+    already (sweep_budget_item gives its arguments)."""
     require(tier in TIERS, "tier", tier, "one of " + ", ".join(TIERS))
     plan = TIERS[tier]
     links = tuple(links or plan["links"])
     ratios = tuple(ratios or plan["ratios"])
     horizon = float(horizon or plan["horizon"])
     case = get_case(case_name)
-    budget = continuum_budget(case_name, overrides, horizon, samples=plan["samples"])
+    if budget is None:
+        budget = _budget_task(sweep_budget_item(case_name, tier, horizon, overrides))
     req = {t: d["mu_lat_required"] for t, d in budget["variants"].items()}
     mu_lats = [r * req["paper"] for r in ratios]
     specs = sweep_specs(case_name, links, mu_lats, horizon, dt, overrides)
@@ -264,26 +275,43 @@ def _thresholds(rs: list, req: dict, L: float) -> dict:
     return {"runs": rs, "threshold": th, "cpu": float(sum(r.get("wall") or 0.0 for r in rs if not r.get("cached")))}
 
 
+def _budget_task(item: dict) -> dict:
+    return continuum_budget(item["case"], item["overrides"], item["t_end"], samples=item["samples"])
+
+
+def continuum_budgets(items: list, executor=None) -> list:
+    """continuum_budget(case, overrides, t_end, samples) of each item (dicts with those keys), in
+    order, on the executor's workers (each solves its continua: the budgets are independent)."""
+    from .executors import SerialExecutor
+    out, where = [None] * len(items), {id(it): i for i, it in enumerate(items)}
+    for it, res in (executor or SerialExecutor()).map_unordered(_budget_task, items):
+        out[where[id(it)]] = res
+    return out
+
+
 # ---- the feasibility map -----------------------------------------------------------------------
-def feasibility_map(case_name: str = CASE, grid: dict | None = None, samples: int = 101) -> dict:
+def feasibility_map(case_name: str = CASE, grid: dict | None = None, samples: int = 101, executor=None) -> dict:
     """mu_lat_required over one wave period for each parameter of `grid` varied alone about the
-    case's values, both tail variants: {name: {'values', 'paper', 'free', 'status_paper', ...}}."""
+    case's values, both tail variants: {name: {'values', 'paper', 'free', 'status_paper', ...}};
+    the points' budgets on the executor's workers."""
     case = get_case(case_name)
     base = case.resolved()
+    grid = grid or MAP_GRID
+    items = [{"case": case_name, "overrides": {name: v}, "t_end": period(case.resolved({name: v})),
+              "samples": samples} for name, values in grid.items() for v in values]
+    budgets = iter(continuum_budgets(items, executor))
     out = {}
-    for name, values in (grid or MAP_GRID).items():
+    for name, values in grid.items():
         row = {"values": list(values), "unit": MAP_UNITS.get(name, "")}
         for tail in ("paper", "free"):
             row[tail], row["status_" + tail] = [], []
         for v in values:
-            ov = {name: v}
-            p = case.resolved(ov)
-            b = continuum_budget(case_name, ov, period(p), samples=samples)
+            b = next(budgets)
             for tail in ("paper", "free"):
                 row[tail].append(b["variants"][tail]["mu_lat_required"])
                 row["status_" + tail].append(b["variants"][tail]["status"])
         out[name] = row
-    out["_base"] = {k: base[k] for k in (grid or MAP_GRID)}
+    out["_base"] = {k: base[k] for k in grid}
     out["_mu"] = base["gamma"] / (base["rhoA"] * G_ACCEL)
     return out
 
@@ -439,17 +467,24 @@ def budget_section(out_dir, tier: str = "quick", jobs: int = 1, cache: RunCache 
     executor = executor or make_executor(jobs)
     try:
         names = [c.name for c in free_path_cases()] if tier == "full" else [CASE]
-        budgets = {n: continuum_budget(n, samples=TIERS[tier]["samples"]) for n in names}
-        sweep = slip_sweep(CASE, tier, cache=cache, executor=executor)
+        # every continuum budget the section needs, on the workers at once (they are independent)
+        sweeps = [None] + [{name: value} for name, value in MAP_SWEEPS] if tier == "full" else [None]
+        items = ([{"case": n, "overrides": None, "t_end": None, "samples": TIERS[tier]["samples"]} for n in names]
+                 + [sweep_budget_item(CASE, tier, overrides=ov) for ov in sweeps])
+        done = continuum_budgets(items, executor)
+        budgets = dict(zip(names, done[:len(names)]))
+        sweep_budgets = done[len(names):]
+        sweep = slip_sweep(CASE, tier, cache=cache, executor=executor, budget=sweep_budgets[0])
         figures = [{"file": "budget_sweep.png", "caption": plot_sweep(sweep, out_dir / "budget_sweep.png")}]
         fmap, points, probe = None, [], None
         if tier == "full":
-            fmap = feasibility_map(CASE)
+            fmap = feasibility_map(CASE, executor=executor)
             for N, d in sweep["per_n"].items():
                 if d["threshold"]["path_paper"]["mu_lat"] is not None:
                     points.append((None, None, d["threshold"]["path_paper"]["mu_lat"], N))
-            for name, value in MAP_SWEEPS:
-                sw = slip_sweep(CASE, tier, links=(32,), overrides={name: value}, cache=cache, executor=executor)
+            for (name, value), b in zip(MAP_SWEEPS, sweep_budgets[1:]):
+                sw = slip_sweep(CASE, tier, links=(32,), overrides={name: value}, cache=cache, executor=executor,
+                                budget=b)
                 t = sw["per_n"][32]["threshold"]["path_paper"]
                 points.append((name, value, t["mu_lat"], 32))
             points = [p for p in points if p[2] is not None]

@@ -161,3 +161,22 @@ def test_slip_threshold_runs_do_not_depend_on_impratio(monkeypatch):
     assert abs(a["head_paper"]["aligned_max"] - b["head_paper"]["aligned_max"]) < 2e-5
     assert abs(a["s0_end"] - b["s0_end"]) < 1e-4
     assert 0.5 * B.LEVEL < a["head_paper"]["aligned_max"] < 2 * B.LEVEL      # near the threshold
+
+
+def test_budgets_on_the_workers_are_the_serial_ones_in_order():
+    """continuum_budgets hands the independent budgets to a real 2-process pool: the same numbers,
+    in the items' order, as one by one in this process."""
+    from activerod.comparisons.executors import PoolExecutor
+    items = [{"case": "serpentine-bend", "overrides": ov, "t_end": 0.3, "samples": 5}
+             for ov in (None, {"zeta": 15.0}, {"V": 0.05})]
+    ex = PoolExecutor(2)
+    try:
+        pooled = B.continuum_budgets(items, ex)
+    finally:
+        ex.close()
+    serial = [B.continuum_budget(it["case"], it["overrides"], it["t_end"], samples=it["samples"]) for it in items]
+    req = [b["variants"]["paper"]["mu_lat_required"] for b in serial]
+    assert len(set(req)) == 3                     # three different gaits, three budgets
+    assert [b["variants"]["paper"]["mu_lat_required"] for b in pooled] == req
+    assert [b["variants"]["free"]["mu_lat_required"] for b in pooled] == \
+        [b["variants"]["free"]["mu_lat_required"] for b in serial]
