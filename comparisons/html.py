@@ -69,6 +69,21 @@ def _img(path: Path, single_file: bool, alt: str) -> str:
     return f'<img src="{src}" alt="{html.escape(alt)}" loading="lazy">'
 
 
+def _model_link(out_dir: Path, mf: dict, single_file: bool) -> str:
+    """A study's MJCF model file: a link beside the page (a data: URI with single_file)."""
+    name = mf["file"]
+    if single_file:
+        href = "data:application/xml;base64," + base64.b64encode((out_dir / name).read_bytes()).decode()
+    else:
+        href = html.escape(name)
+    what = ("the MuJoCo-native drag chain (lateral drag as site actuators)" if mf.get("model") == "native"
+            else "the contact model (a skate per link)")
+    return (f"<p class='small'>Model file: <a href=\"{href}\" download=\"{html.escape(name)}\">{html.escape(name)}</a> "
+            f"(MJCF, N = {_fmt(mf.get('links'))}, {html.escape(str(mf.get('layout')))}, dt = {_fmt(mf.get('dt'))} s: "
+            f"{what}, the drive as position actuators on the bending tendons, the initial state as keyframe "
+            f"'initial'; <code>python -m mujoco.viewer --mjcf={html.escape(name)}</code>)</p>")
+
+
 def _fmt(v):
     if v is None:
         return "-"
@@ -340,6 +355,9 @@ def _case_section(name, c, out_dir, glossary, single_file) -> str:
         for fig in s.get("figures", []):
             fname, caption = (fig[0], fig[1]) if isinstance(fig, (list, tuple)) else (fig.get("file"), fig.get("caption"))
             h.append(_figure(out_dir, fname, caption, single_file))
+        mf = s.get("model_file")
+        if mf and (out_dir / mf["file"]).exists():
+            h.append(_model_link(out_dir, mf, single_file))
         w = s.get("walls")
         if w:
             h.append(f"<h4>Channel walls against the groove (N = {_fmt(w.get('links'))})</h4>")

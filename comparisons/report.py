@@ -14,7 +14,8 @@ and the figures as PNG files (and a GIF per free-path finding). metrics.json sch
    "lateral_force_budget" (full tier): {"budgets", "sweep", "map", "map_points", "feasibility", "figures",
                                         "statements", ...} (comparisons.budget.budget_section) or {"error"}}
   The continuum part also carries "caption" and "lateral_budget" ({tail: continuum.budget numbers}
-  for free-path cases); a channel STUDY carries "walls" (comparisons.walls.walls_comparison: groove
+  for free-path cases); a free-path MuJoCo STUDY carries "model_file" ({"file", "links", "layout",
+  "model", "dt"}: the chain as an MJCF file beside the report, report.model_file); a channel STUDY carries "walls" (comparisons.walls.walls_comparison: groove
   against walls at the study's finest N, at most 32 quick, 64 full).
   STATUS is one of "pass" (every check ran and held), "partial" (some ran, all held, others could
   not run at this tier or with these N), "not-checked" (none could run), "fail" (one ran and failed).
@@ -95,6 +96,26 @@ def _postprocess_safe(task: dict) -> dict:
         return {"error": f"{type(exc).__name__}: {exc}", "files": {}, "doc": None, "cpu": 0.0}
 
 
+MODEL_FILE_MAX_N = 64     # the report's model files: the study's finest N up to this
+
+
+def model_file(case, specs, out_dir: Path) -> dict:
+    """A free-path study's MuJoCo chain as an MJCF file in out_dir (multibody.mujoco_model.export, as
+    `activerod export` writes it: the MuJoCo-native drag chain for friction 'drag', the contact model
+    for 'contact'), at the study's finest N up to MODEL_FILE_MAX_N, with the run's parameters, layout
+    and lateral drag. Returns {'file', 'links', 'layout', 'model', 'dt'}."""
+    from ..multibody.mujoco_model import export
+    small = [s for s in specs if s["links"] <= MODEL_FILE_MAX_N] or [min(specs, key=lambda s: s["links"])]
+    sp = max(small, key=lambda s: s["links"])
+    opts = sp.get("options") or {}
+    model = {"drag": "native", "contact": "contact"}[opts.get("friction", "drag")]
+    kw = {"c_lat": float(opts["c_lat"])} if model == "native" and opts.get("c_lat") is not None else {}
+    name = f"{case.name}-{sp['engine']}-N{sp['links']}.xml"
+    info = export(case.problem(sp["overrides"], t_end=sp["t_end"]), sp["links"], out_dir / name, sp["layout"],
+                  model, **kw)
+    return {"file": name, "links": info["N"], "layout": sp["layout"], "model": info["model"], "dt": info["dt"]}
+
+
 def postprocess(task: dict) -> dict:
     """One post-processing task, run in a worker: a continuum check or a study's tables and figures.
     Files are returned as bytes (a Dask worker may not share the client's disk)."""
@@ -112,6 +133,9 @@ def postprocess(task: dict) -> dict:
             doc["figures"] = study_figures(case, task["engine"], doc, task["specs"], task["results"], d,
                                            cache=cache)
             names = [f for f, _ in doc["figures"]]
+            if case.kind == "free-path" and task["engine"].startswith("mujoco"):
+                doc["model_file"] = model_file(case, task["specs"], d)
+                names.append(doc["model_file"]["file"])
             if "channel" in case.study(task["engine"]).options:
                 N = min(max(s["links"] for s in task["specs"]), WALLS_MAX_N[task["tier"]])
                 doc["walls"] = walls_comparison(case, N, d, tier=task["tier"], cache=cache)

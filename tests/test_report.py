@@ -27,6 +27,13 @@ def test_validate_writes_report_metrics_and_figures(quick, quick_cache_dir, tmp_
     idle = [c for c in st["requirement"]["checks"] if not c["ran"]]
     assert idle and all("full tier" in c["needs"] for c in idle)
     assert doc["cases"]["serpentine"]["studies"]["mujoco"]["requirement"]["status"] == "pass"
+    # the free-path study's chain as a model file beside the page, linked, loading in MuJoCo
+    mf = doc["cases"]["serpentine"]["studies"]["mujoco"]["model_file"]
+    assert mf["model"] == "native" and mf["links"] <= 64 and mf["file"].endswith(".xml")
+    import mujoco
+    m = mujoco.MjModel.from_xml_path(str(out / mf["file"]))
+    assert m.nkey == 1 and m.nu >= mf["links"] - 1
+    assert "model_file" not in doc["cases"]["spiral-passive"]["studies"]["pymunk"]
     assert {"s0", "exit_speed", "energy_balance", "stall_time", "ref_tail_free_stall_time"} <= set(doc["glossary"])
     assert any("serpentine" in f for f in doc["findings"])
     for v in ("mujoco", "pymunk", "numpy", "activerod_code"):
@@ -36,6 +43,10 @@ def test_validate_writes_report_metrics_and_figures(quick, quick_cache_dir, tmp_
     srcs = re.findall(r'<img src="([^"]+)"', html) + re.findall(r"<img src='([^']+)'", html)
     assert len(srcs) >= 6 and all((out / src).exists() for src in srcs)   # every figure beside the page
     assert "spiral-passive" in html and "serpentine" in html and "partial" in html
+    assert f'href="{mf["file"]}"' in html and "mujoco.viewer" in html
+    from activerod.comparisons.html import write_html
+    single = write_html(doc, out, single_file=True).read_text()       # the model file inside the page
+    assert single.count("data:application/xml;base64,") == 1
     pngs = sorted(p.name for p in out.glob("*.png"))
     assert "spiral-passive-pymunk-convergence.png" in pngs and "serpentine-continuum.png" in pngs
     assert all((out / p).stat().st_size > 5000 for p in pngs)
