@@ -216,8 +216,7 @@ def threshold(mu_lats, errors, level: float = LEVEL) -> dict:
 def sweep_budget_item(case_name: str = CASE, tier: str = "full", horizon=None, overrides=None) -> dict:
     """The continuum_budget arguments slip_sweep needs (continuum_budgets' item)."""
     plan = TIERS[tier]
-    return {"case": case_name, "overrides": overrides, "t_end": float(horizon or plan["horizon"]),
-            "samples": plan["samples"]}
+    return budget_item(case_name, overrides, float(horizon or plan["horizon"]), plan["samples"])
 
 
 def slip_sweep(case_name: str = CASE, tier: str = "full", links=None, ratios=None, horizon=None, dt: float = DT,
@@ -275,6 +274,11 @@ def _thresholds(rs: list, req: dict, L: float) -> dict:
     return {"runs": rs, "threshold": th, "cpu": float(sum(r.get("wall") or 0.0 for r in rs if not r.get("cached")))}
 
 
+def budget_item(case_name: str, overrides=None, t_end=None, samples: int = 201) -> dict:
+    """The arguments of one continuum_budget call, as continuum_budgets takes them."""
+    return {"case": case_name, "overrides": overrides, "t_end": t_end, "samples": samples}
+
+
 def _budget_task(item: dict) -> dict:
     return continuum_budget(item["case"], item["overrides"], item["t_end"], samples=item["samples"])
 
@@ -297,8 +301,8 @@ def feasibility_map(case_name: str = CASE, grid: dict | None = None, samples: in
     case = get_case(case_name)
     base = case.resolved()
     grid = grid or MAP_GRID
-    items = [{"case": case_name, "overrides": {name: v}, "t_end": period(case.resolved({name: v})),
-              "samples": samples} for name, values in grid.items() for v in values]
+    items = [budget_item(case_name, {name: v}, period(case.resolved({name: v})), samples)
+             for name, values in grid.items() for v in values]
     budgets = iter(continuum_budgets(items, executor))
     out = {}
     for name, values in grid.items():
@@ -469,7 +473,7 @@ def budget_section(out_dir, tier: str = "quick", jobs: int = 1, cache: RunCache 
         names = [c.name for c in free_path_cases()] if tier == "full" else [CASE]
         # every continuum budget the section needs, on the workers at once (they are independent)
         sweeps = [None] + [{name: value} for name, value in MAP_SWEEPS] if tier == "full" else [None]
-        items = ([{"case": n, "overrides": None, "t_end": None, "samples": TIERS[tier]["samples"]} for n in names]
+        items = ([budget_item(n, samples=TIERS[tier]["samples"]) for n in names]
                  + [sweep_budget_item(CASE, tier, overrides=ov) for ov in sweeps])
         done = continuum_budgets(items, executor)
         budgets = dict(zip(names, done[:len(names)]))

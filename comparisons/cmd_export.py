@@ -9,7 +9,7 @@ import sys
 def cmd_export(args):
     from . import cli_common as cli
     from .cases import get_case
-    from ..multibody.mujoco_model import export
+    from ..multibody.mujoco_model import FILE_MODEL, export
     case = get_case(args.case)
     eng = cli._engine(args, case)
     if not eng.name.startswith("mujoco"):
@@ -19,9 +19,7 @@ def cmd_export(args):
     out = str(args.out)
     if not out.lower().endswith(".xml"):
         raise cli.UsageError(f"--out must end in .xml, got {out!r}")
-    # 'drag' is the re-aimed model's physics, which turns its body frames every step: as a file it is
-    # the MuJoCo-native drag chain (multibody.mujoco_native), its in-engine equivalent
-    model = {"drag": "native", "contact": "contact"}[args.friction]
+    model = FILE_MODEL[args.friction]      # 'drag' as a file: the MuJoCo-native drag chain
     opts = {k: v for k, v in (("c_lat", args.c_lat), ("dt", args.dt)) if v is not None}
     problem = case.problem(cli._parse_sets(args.set, case))
     info = export(problem, args.links, out, args.layout or eng.default_layout, model, **opts)

@@ -104,11 +104,11 @@ def model_file(case, specs, out_dir: Path) -> dict:
     `activerod export` writes it: the MuJoCo-native drag chain for friction 'drag', the contact model
     for 'contact'), at the study's finest N up to MODEL_FILE_MAX_N, with the run's parameters, layout
     and lateral drag. Returns {'file', 'links', 'layout', 'model', 'dt'}."""
-    from ..multibody.mujoco_model import export
+    from ..multibody.mujoco_model import FILE_MODEL, export
     small = [s for s in specs if s["links"] <= MODEL_FILE_MAX_N] or [min(specs, key=lambda s: s["links"])]
     sp = max(small, key=lambda s: s["links"])
     opts = sp.get("options") or {}
-    model = {"drag": "native", "contact": "contact"}[opts.get("friction", "drag")]
+    model = FILE_MODEL[opts.get("friction", "drag")]
     kw = {"c_lat": float(opts["c_lat"])} if model == "native" and opts.get("c_lat") is not None else {}
     name = f"{case.name}-{sp['engine']}-N{sp['links']}.xml"
     info = export(case.problem(sp["overrides"], t_end=sp["t_end"]), sp["links"], out_dir / name, sp["layout"],

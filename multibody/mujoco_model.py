@@ -158,6 +158,11 @@ def add_keyframe(spec, data, name: str = "initial") -> None:
                  ctrl=data.ctrl.tolist())
 
 
+#: the model a file holds for each friction model of a run: the re-aimed drag model turns its body
+#: frames every step, which no static file holds, so its file is the MuJoCo-native drag chain
+FILE_MODEL = {"drag": "native", "contact": "contact"}
+
+
 def export(problem, N: int, path, layout: str = "uniform", friction: str = "contact", **options) -> dict:
     """Write the model of `problem`'s chain (N links) as an MJCF file with its initial state as the
     keyframe 'initial'. friction 'contact': the contact model that MujocoEngine runs; 'native': the

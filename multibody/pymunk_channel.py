@@ -1048,15 +1048,13 @@ class ChannelRun(ChainDriver):
     def _step_impl(self):
         """Drive the step from t_n: carriers, rest angles at t_n + dt, friction; then space.step."""
         m, dt = self.model, self.dt
-        force_next = (self.n + 1) in self.force_steps
-        if self.compiled:                          # poses and friction are in set_arr already (_observe)
-            if force_next:
-                th_n = self.th_next
-                self.normals = np.stack([-np.sin(th_n), np.cos(th_n)], axis=1)
-                if self.gamma > 0:
-                    self.F_links = self.Fl[:, None] * np.stack([np.cos(self.th), np.sin(self.th)], axis=1)
-        else:
-            self._set_numpy(force_next)
+        if (self.n + 1) in self.force_steps:       # what the next step's impulse recovery needs
+            if self.groove:
+                self.normals = np.stack([-np.sin(self.th_next), np.cos(self.th_next)], axis=1)
+            if self.gamma > 0:
+                self.F_links = self.Fl[:, None] * np.stack([np.cos(self.th), np.sin(self.th)], axis=1)
+        if not self.compiled:                      # (compiled: poses and friction are in set_arr already)
+            self._set_numpy()
         # the tangent at the guess serves the next guess: its angle differs from the foot's by
         # k d ~ 1e-5 rad, an error of the next guess the Newton step removes
         self.tan_c = self.tan_c_next
@@ -1071,7 +1069,7 @@ class ChannelRun(ChainDriver):
         self.S_prev = self.S
         self.xi = self.xi_next
 
-    def _set_numpy(self, force_next):
+    def _set_numpy(self):
         """The numpy hooks' writes of a step: the bodies' and carriers' poses (grooves), the friction."""
         m = self.model
         if self.groove:
@@ -1079,13 +1077,8 @@ class ChannelRun(ChainDriver):
             m.set_arr[rows, 0:3] = self.S[rows, 0:3]
             m.set_arr[m.rc, 0] = self.th_next
             self.set_z[self.z_carrier] = self.Pc
-            if force_next:
-                self.normals = np.stack([-np.sin(self.th_next), np.cos(self.th_next)], axis=1)
         if self.gamma > 0:
-            F = np.multiply(self.Fl, self.E, out=self._F)
-            self._set_friction(F)
-            if force_next:
-                self.F_links = F.view(np.float64).reshape(-1, 2).copy()
+            self._set_friction(np.multiply(self.Fl, self.E, out=self._F))
 
     def _set_friction(self, F):
         if self.groove:                            # rows [a, x, y, fx, fy, t]: fx + i fy at 3 r + 1
