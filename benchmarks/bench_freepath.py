@@ -3,7 +3,8 @@
 Run: python benchmarks/bench_freepath.py [--orders] [--fields] [--budget]  (from the repository
 root). Prints figures; asserts nothing. --orders: the observed dt order of every time method in
 continuum.time_methods.METHODS; --fields: f over the whole body against the serpentine's closed form
-for several dt; --budget: the lateral-force budget (continuum.budget) of the serpentine cases. The cost per step should not grow with the horizon (the created path behind the tail is
+for several dt; --budget: the lateral-force budget (continuum.budget) of the serpentine cases and
+its cost. The cost per step should not grow with the horizon (the created path behind the tail is
 not searched, the quadrature has a fixed size); the goal is 10^4 steps in under a second.
 The machine line (numpy.sin of 256 points plus two operations) gives a scale for comparing the
 figures between machines: the cost is numpy call overhead, not arithmetic.
@@ -136,12 +137,16 @@ def budget():
         for tail in ("paper", "free"):
             pb = FreePathProblem(rod, Sinusoid.with_waves(18.5, rod.L, 3), serpentine(rod, 18.5, 3, 0.1, base=base),
                                  s0dot_init=0.1, t_end=T, tail=tail)
-            b = lateral_budget(solve_free_path(pb, dt=2e-3, method="ab4", panels=32))
+            sol = solve_free_path(pb, dt=2e-3, method="ab4", panels=32)
+            c0 = time.process_time()
+            b = lateral_budget(sol)
+            cpu = time.process_time() - c0
             print(f"alpha_{base} + steering, tail {tail} ({b.status}, to {b.times[-1]:.3f} s, {len(b.times)} "
                   f"instants): max|f| = {b.max_f:.4g} N/m at t = {b.t_max_f:.3f} s, s = {b.s_max_f:.3f} m; "
                   f"mu_lat_required = {b.mu_lat_required:.4g}; max|H(0)| = {b.max_tail_force:.4g} N "
                   f"({b.tail_force_per_weight:.3g} m g), max|H(L)| = {b.max_head_force:.4g} N "
-                  f"({b.head_force_per_weight:.3g} m g), max|M(0)| = {b.max_tail_couple:.4g} N m")
+                  f"({b.head_force_per_weight:.3g} m g), max|M(0)| = {b.max_tail_couple:.4g} N m; "
+                  f"{cpu:.2f} s cpu ({1e3 * cpu / len(b.times):.2f} ms per instant)")
 
 
 if __name__ == "__main__":

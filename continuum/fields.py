@@ -15,10 +15,11 @@ Sign convention: the environment exerts -f b on the rod, b = e3 x R_s its left n
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 
-from .numerics import cumulative_integral
+from .numerics import composite_nodes
 from .rod import Rod
 
 
@@ -64,37 +65,58 @@ class Fields:
         return d
 
 
+@lru_cache(maxsize=16)
+def _body_grid(L: float, n_panels: int, order: int = 8):
+    """The uniform body grid s and the nodes and weights of numerics.cumulative_integral on it
+    (read-only: shared by every reconstruction on the same grid)."""
+    s = np.linspace(0.0, L, n_panels + 1)
+    nodes, weights = composite_nodes(s, order)
+    for a in (s, nodes, weights):
+        a.setflags(write=False)
+    return s, nodes, weights
+
+
+def _jet(path, xi, names):
+    """The path's values named in names at xi: one location of xi among the pieces where the path
+    has it (CreatedPath.jet), else one call of each method."""
+    jet = getattr(path, "jet", None)
+    if jet is not None:
+        return jet(xi, names)
+    return tuple(getattr(path, w)(xi) for w in names)
+
+
 def reconstruct(path, rod: Rod, actuation, t: float, s0: float, s0_dot: float, s0_ddot: float,
                 friction_density: float, n_panels: int = 400) -> Fields:
     """N, H, f, M and the body's shape at time t on a uniform grid of n_panels + 1 points."""
     EJ, rhoA, rhoJ, L = rod.EJ, rod.rhoA, rod.rhoJ, rod.L
-    s = np.linspace(0.0, L, n_panels + 1)
+    s, sn, wn = _body_grid(L, n_panels)
 
-    def H_of(sv):
-        xi = s0 + sv
-        H = -EJ * (path.k_s(xi) - actuation.alpha_s(sv, t))
+    def H_of(sv, k, ks):
+        H = -EJ * (ks - actuation.alpha_s(sv, t))
         if rhoJ:
-            H = H + rhoJ * (path.k(xi) * s0_ddot + path.k_s(xi) * s0_dot ** 2)
+            H = H + rhoJ * (k * s0_ddot + ks * s0_dot ** 2)
         return H
 
     k0 = float(path.k(np.array([s0]))[0])
     a0 = float(actuation.alpha(np.array([0.0]), t)[0])
     N0 = -EJ * (k0 - a0) * k0
-    dN = lambda sv: rhoA * s0_ddot + friction_density + path.k(s0 + sv) * H_of(sv)
-    N = N0 + cumulative_integral(dN, s)
+    # int_0^s dN by numerics.cumulative_integral's arithmetic, on the cached nodes sn of s
+    kn, ksn = _jet(path, s0 + sn, ("k", "k_s"))
+    dN = rhoA * s0_ddot + friction_density + kn * H_of(sn, kn, ksn)
+    N = np.empty_like(s)
+    N[0] = 0.0
+    np.cumsum((wn * dN).reshape(n_panels, -1).sum(axis=1), out=N[1:])
+    N = N0 + N
     xi = s0 + s
-    k = path.k(xi)
-    ks = path.k_s(xi)
-    kss = path.k_ss(xi)
+    k, ks, kss, theta, pts = _jet(path, xi, ("k", "k_s", "k_ss", "theta", "point"))
     alpha = actuation.alpha(s, t)
-    H = H_of(s)
+    H = H_of(s, k, ks)
     Hs = -EJ * (kss - actuation.alpha_ss(s, t))
     if rhoJ:
         Hs = Hs + rhoJ * (ks * s0_ddot + kss * s0_dot ** 2)
     f = k * N + Hs - rhoA * k * s0_dot ** 2
     M = EJ * (k - alpha)
     residual_L = float(N[-1] + M[-1] * k[-1])
-    pts = path.point(xi)
     return Fields(t=float(t), s0=float(s0), s0_dot=float(s0_dot), s0_ddot=float(s0_ddot),
-                  friction_density=float(friction_density), s=s, xi=xi, x=pts[:, 0], y=pts[:, 1],
-                  theta=path.theta(xi), k=k, alpha=alpha, M=M, N=N, H=H, f=f, residual_L=residual_L)
+                  friction_density=float(friction_density), s=s.copy(), xi=xi, x=pts[:, 0], y=pts[:, 1],
+                  theta=theta, k=k, alpha=alpha, M=M, N=N, H=H, f=f, residual_L=residual_L)

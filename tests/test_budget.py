@@ -60,3 +60,33 @@ def test_default_grid_resolves_the_maximum(bend):
 def test_bad_samples_refused(bend):
     with pytest.raises(ParameterError, match="samples"):
         lateral_budget(bend, samples=1)
+
+
+def test_fields_read_the_path_as_its_own_methods(bend):
+    """reconstruct locates the body once among the created pieces (CreatedPath.jet): the values are
+    those of k, k_s, k_ss, theta, point, to the last digit, head piece and junction included."""
+    for t in (0.0, 0.4011, 1.7, bend.t_final):
+        path, fl = bend.path_at(t), bend.fields(t)
+        xi = fl.xi
+        names = ("k", "k_s", "k_ss", "theta", "point")
+        for name, value in zip(names, path.jet(xi, names)):
+            np.testing.assert_array_equal(value, getattr(path, name)(xi))
+        np.testing.assert_array_equal(fl.k, path.k(xi))
+        np.testing.assert_array_equal(fl.theta, path.theta(xi))
+        np.testing.assert_array_equal(np.stack([fl.x, fl.y], -1), path.point(xi))
+
+
+def test_piece_table_filled_late_reads_as_a_fresh_one(bend):
+    """The table of complete pieces, filled for the whole store, gives a shorter path (an earlier
+    instant) the values of a table built for that path alone."""
+    from activerod.continuum.freepath import CreatedPath
+    cp = bend.created_path
+    full = cp.k(np.linspace(cp.xi_min, cp.xi_max, 500))     # fills the table for every node
+    assert full.size == 500
+    n = cp.n_nodes // 3
+    fresh = {key: v for key, v in cp._b.items() if key != "pieces"}
+    a = CreatedPath(cp.initial, cp.xi_min, cp.xi_j, cp._b, n)
+    b = CreatedPath(cp.initial, cp.xi_min, cp.xi_j, fresh, n)
+    xi = np.linspace(a.xi_min, a.xi_max, 301)
+    for name in ("k", "k_s", "k_ss", "theta", "point"):
+        np.testing.assert_array_equal(getattr(a, name)(xi), getattr(b, name)(xi))

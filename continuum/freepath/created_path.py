@@ -7,8 +7,10 @@ import numpy as np
 
 from ..numerics import gauss_legendre
 from ..paths import Path, PathDomainError
+from .node_store import PieceTable
 
 _GL6 = gauss_legendre(6)
+_DERIV = {"k": 0, "k_s": 1, "k_ss": 2}
 
 
 class CreatedPath(Path):
@@ -96,58 +98,75 @@ class CreatedPath(Path):
                     + (t3 - 0.5 * t4) * k1 + (-t3 / 3 + 0.25 * t4) * h * d1)
 
     def _pieces(self, x):
-        """For created-part points x (1-D): arrays h, k0, d0, k1, d1, x0, th0, p0 (n x 2)."""
+        """For created-part points x (1-D): the dict of columns h, k0, d0, k1, d1, x0, th0, px0, py0
+        (PieceTable) of the piece of each point."""
         b, n = self._b, self._n
         xi = b["xi"][:n]
-        j = np.clip(np.searchsorted(xi, x, side="right") - 1, 0, max(n - 2, 0))
-        on_head = np.zeros(x.shape, dtype=bool)
-        if self._head is not None:
-            on_head = x > xi[n - 1]
         if n >= 2:
-            x0, x1 = xi[j], xi[j + 1]
-            out = {"x0": x0, "h": x1 - x0, "k0": b["k"][j], "d0": b["dk"][j], "k1": b["k"][j + 1],
-                   "d1": b["dk"][j + 1], "th0": b["th"][j], "p0": np.stack([b["px"][j], b["py"][j]], -1)}
+            j = np.searchsorted(xi, x, side="right") - 1
+            np.minimum(j, n - 2, out=j)
+            np.maximum(j, 0, out=j)
+            table = b.get("pieces")
+            if table is None:      # buffers not from a NodeStore
+                table = b["pieces"] = PieceTable(b)
+            rows = table.upto(n).take(j, axis=0)
         else:
-            z = np.zeros(x.shape)
-            out = {"x0": z + xi[0], "h": z + 1.0, "k0": z + b["k"][0], "d0": z + b["dk"][0],
-                   "k1": z + b["k"][0], "d1": z + b["dk"][0], "th0": z + b["th"][0],
-                   "p0": np.stack([z + b["px"][0], z + b["py"][0]], -1)}
-        if on_head.any():
-            hp = self._head
-            for key in ("x0", "h", "k0", "d0", "k1", "d1", "th0"):
-                out[key] = np.where(on_head, hp[key], out[key])
-            out["p0"] = np.where(on_head[:, None], np.array([hp["px0"], hp["py0"]])[None, :], out["p0"])
-        return out
+            k0, d0 = b["k"][0], b["dk"][0]
+            row = (xi[0], 1.0, k0, d0, k0, d0, b["th"][0], b["px"][0], b["py"][0])
+            rows = np.zeros((x.size, 9)) + np.array(row)
+        hp = self._head
+        if hp is not None:
+            on_head = x > xi[n - 1]
+            if on_head.any():
+                rows[on_head] = [hp[key] for key in PieceTable.COLUMNS]
+        return dict(zip(PieceTable.COLUMNS, rows.T))
 
-    def _eval(self, xi, what):
+    def _check(self, x):
+        """check_domain without its NaN-aware reductions where x has no NaN (min, max are then the same)."""
+        if x.size:
+            lo, hi = x.min(), x.max()
+            if lo < self.xi_min - 1e-12 or hi > self.xi_max + 1e-12 or lo != lo:
+                self.check_domain(x)
+
+    @staticmethod
+    def _created(what, xc, tau, p, args):
+        """what at created-part points xc (tau, p, args of _pieces)."""
+        if what in _DERIV:
+            return CreatedPath._hermite(tau, *args, _DERIV[what])
+        if what == "theta":
+            return p["th0"] + CreatedPath._hermite(tau, *args, -1)
+        xg, wg = _GL6
+        tg = tau[:, None] * xg[None, :]
+        th = p["th0"][:, None] + CreatedPath._hermite(tg, *(a[:, None] for a in args), -1)
+        d = (xc - p["x0"])[:, None]
+        p0 = np.stack([p["px0"], p["py0"]], -1)
+        return p0 + np.stack([(d * wg * np.cos(th)).sum(1), (d * wg * np.sin(th)).sum(1)], -1)
+
+    def jet(self, xi, names):
+        """The values named in names ('k', 'k_s', 'k_ss', 'theta', 'point') at xi, as a tuple, from
+        one location of xi among the pieces; each is the array its own method returns."""
         x = np.asarray(xi, dtype=float)
-        self.check_domain(x)
+        self._check(x)
         flat = np.atleast_1d(x).ravel()
         # the junction node itself is read from the initial path (a lone node has no piece)
         init = flat <= self.xi_j
-        shape2 = what == "point"
-        out = np.empty(flat.shape + ((2,) if shape2 else ()))
+        outs = [np.empty(flat.shape + ((2,) if w == "point" else ())) for w in names]
         if init.any():
-            f = {"k": self.initial.k, "k_s": self.initial.k_s, "k_ss": self.initial.k_ss,
-                 "theta": self.initial.theta, "point": self.initial.point}[what]
-            out[init] = f(flat[init])
+            xin = flat[init]
+            for w, o in zip(names, outs):
+                o[init] = getattr(self.initial, w)(xin)
         cr = ~init
         if cr.any():
             xc = flat[cr]
             p = self._pieces(xc)
             tau = (xc - p["x0"]) / p["h"]
             args = (p["h"], p["k0"], p["d0"], p["k1"], p["d1"])
-            if what in ("k", "k_s", "k_ss"):
-                out[cr] = self._hermite(tau, *args, {"k": 0, "k_s": 1, "k_ss": 2}[what])
-            elif what == "theta":
-                out[cr] = p["th0"] + self._hermite(tau, *args, -1)
-            else:
-                xg, wg = _GL6
-                tg = tau[:, None] * xg[None, :]
-                th = p["th0"][:, None] + self._hermite(tg, *(a[:, None] for a in args), -1)
-                d = (xc - p["x0"])[:, None]
-                out[cr] = p["p0"] + np.stack([(d * wg * np.cos(th)).sum(1), (d * wg * np.sin(th)).sum(1)], -1)
-        return out.reshape(x.shape + ((2,) if shape2 else ()))
+            for w, o in zip(names, outs):
+                o[cr] = self._created(w, xc, tau, p, args)
+        return tuple(o.reshape(x.shape + ((2,) if w == "point" else ())) for w, o in zip(names, outs))
+
+    def _eval(self, xi, what):
+        return self.jet(xi, (what,))[0]
 
     def k_sorted(self, x):
         """k at an ascending 1-D array x inside the domain, without checks (solver's hot path).

@@ -1,5 +1,6 @@
 """The solver's preallocated node buffers of the created path, appended one node per step, with
-Theta and Gamma of each new piece from its exact integrals.
+Theta and Gamma of each new piece from its exact integrals; the table of complete pieces read by
+CreatedPath.
 """
 from __future__ import annotations
 
@@ -24,6 +25,35 @@ def _theta_factors(tau):
 
 _GL6_THETA = tuple((w,) + _theta_factors(tau) for tau, w in _GL6_PAIRS)
 _THETA_1 = _theta_factors(1.0)
+
+
+class PieceTable:
+    """Rows (x0, h, k0, d0, k1, d1, th0, px0, py0) of the pieces between stored nodes, h = x1 - x0,
+    filled on demand: a piece between two stored nodes never changes, so one gather of rows serves
+    every later evaluation (CreatedPath._pieces). b: the node buffers (NodeStore.b).
+    """
+
+    COLUMNS = ("x0", "h", "k0", "d0", "k1", "d1", "th0", "px0", "py0")
+
+    def __init__(self, b: dict):
+        self.b, self.n, self.rows = b, 0, np.empty((0, 9))
+
+    def upto(self, n: int) -> np.ndarray:
+        """The rows of the pieces between the first n nodes (n >= 2), filling those not yet filled."""
+        if n > self.n:
+            if n - 1 > len(self.rows):
+                rows = np.empty((max(n - 1, 2 * len(self.rows)), 9))
+                rows[:len(self.rows)] = self.rows
+                self.rows = rows
+            a, b = max(self.n - 1, 0), self.b
+            x0, x1 = b["xi"][a:n - 1], b["xi"][a + 1:n]
+            r = self.rows[a:n - 1]
+            r[:, 0], r[:, 1] = x0, x1 - x0
+            r[:, 2], r[:, 3] = b["k"][a:n - 1], b["dk"][a:n - 1]
+            r[:, 4], r[:, 5] = b["k"][a + 1:n], b["dk"][a + 1:n]
+            r[:, 6], r[:, 7], r[:, 8] = b["th"][a:n - 1], b["px"][a:n - 1], b["py"][a:n - 1]
+            self.n = n
+        return self.rows
 
 
 class NodeStore:
@@ -66,6 +96,8 @@ class NodeStore:
         self.th[0], self.px[0], self.py[0] = th, px, py
         self._last = (xi, k, dk, th, px, py)
         self.n = 1
+        # nodes from the first on are (re)written: a new table of their pieces
+        self.b["pieces"] = PieceTable(self.b)
 
     def append(self, xi, k, dk):
         """Append a node; Theta and Gamma from the exact piece integrals."""

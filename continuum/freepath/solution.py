@@ -80,7 +80,10 @@ class FreePathSolution:
 
     def path_at(self, t: float) -> CreatedPath:
         """The path as it is at time t: nodes laid down until t, plus the head piece to s0(t) + L."""
-        s0, v, i, on_step = self._interp(t)
+        return self._path(t, *self._interp(t))
+
+    def _path(self, t, s0, v, i, on_step) -> CreatedPath:
+        """path_at(t) from _interp(t)'s (s0, s0', step index, on_step)."""
         path = CreatedPath(self.problem.initial_path, self.problem.s0_init, self.xi_j, self._store.b, i + 1)
         if on_step:
             return path
@@ -97,12 +100,17 @@ class FreePathSolution:
 
         Between steps s0, s0' are cubic Hermite interpolants and s0'' = F/m is evaluated there.
         """
+        return self._state(t)[0]
+
+    def _state(self, t):
+        """(state(t), path_at(t)), the path built once."""
         s0, v, i, on_step = self._interp(t)
+        path = self._path(t, s0, v, i, on_step)
         if on_step:
             a = float(self.s0_ddot[i])
         else:
-            a = self.model.force(t, s0, self.path_at(t), v).total / self.rod.m
-        return s0, v, a, self.rod.gamma
+            a = self.model.force(t, s0, path, v).total / self.rod.m
+        return (s0, v, a, self.rod.gamma), path
 
     def sample(self, times):
         """Arrays s0, s0', s0'' at the given times."""
@@ -140,8 +148,7 @@ class FreePathSolution:
         shifted by D and k D; extra['tail_drag'] holds D. tail = 'layer': D is the tail term less
         (layertail), the layers themselves are not resolved (docs/tail-layer.md).
         """
-        s0, v, a, phi = self.state(t)
-        path = self.path_at(t)
+        (s0, v, a, phi), path = self._state(t)
         fl = reconstruct(path, self.rod, self.actuation, t, s0, v, a, phi, n_panels=n_panels)
         D = 0.0
         if self.tail in ("free", "layer"):
