@@ -3,7 +3,7 @@ that read the bodies, project the nodes on the path, drive the joints and report
 and drifts; compiled (kernel 'numba', module kernel) or in numpy (kernel 'numpy', the reference)."""
 from __future__ import annotations
 
-import time as _time
+from time import perf_counter as _perf_counter
 
 import numpy as np
 
@@ -17,6 +17,7 @@ from .rest import RestTable
 
 CHECK_EVERY = 25                # steps between constraint-drift and NaN checks
 ENERGY_EVERY = 1e-3             # s, spacing of the energy-balance samples
+_K_S, _K_XI, _K_TAN, _K_XI_NEXT, _K_TAN_NEXT = 0, 5, 6, 18, 19   # kernel.observe's per-step arguments
 
 
 class ChannelRun(ChainDriver):
@@ -124,6 +125,26 @@ class ChannelRun(ChainDriver):
             self._k_th = np.zeros(chain.N)
             self._k_g, self._k_rest = np.zeros(chain.N - 1), np.full(chain.N - 1, np.nan)   # last energy sample's
             self._k_u = np.zeros(chain.N)
+            self._kernel_args()
+        # the head node's entry in the complex view Z (_head reads it alone, every record step)
+        self.z_head = int(np.arange(3 * m.n_bodies - 1)[self.z_node][-1])
+
+    def _kernel_args(self):
+        """kernel.observe's arguments as one list, built once: the step refreshes only its state,
+        projections and tangents (slots _K_*), a rebuilt or replaced table its table slots
+        (_kernel_table)."""
+        rl, rn, rc = self._k_rows
+        self._k_args = [None, rl, rn, rc, self.dt, None, None, None, None, None, None, None, self.groove,
+                        self._k_friction, self._k_gl, self.v_f, self._k_pose_n, self._guess, None, None,
+                        self._k_dq, self._th_next, self._k_th, self._k_u, self._Fl, self._k_Pc, self.model.set_arr]
+        self._kernel_table()
+        # the compiled hooks write into the same buffers every step
+        self.dq, self.Pc, self.th_next = self._dq, self._Pc, self._th_next
+        self.th, self.u, self.Fl = self._k_th, self._k_u, self._Fl
+
+    def _kernel_table(self):
+        t = self._k_table = self.table
+        self._k_args[7:12] = t.coef, t.x0, t.inv_h, t.safe_lo, t.safe_hi
 
     def _buffers(self):
         """Work arrays of the per-step hooks, reused every step (no allocation per step); xi and the
@@ -160,23 +181,23 @@ class ChannelRun(ChainDriver):
         below (kernel 'numpy', the reference)."""
         if not self.compiled:
             return self._observe_numpy()
-        m, table = self.model, self.table
-        S = self.S = m.read()
+        m, args = self.model, self._k_args
+        if self.table is not self._k_table:          # a table set after prepare()
+            self._kernel_table()
+        self.S = args[_K_S] = m.read()
         self.Z = m.Z
-        rl, rn, rc = self._k_rows
         old, turn = self._turn, self._turn ^ 1
         self._turn = turn
-        xi_next = self._xis[turn]
+        self.xi_next = args[_K_XI_NEXT] = self._xis[turn]
+        args[_K_XI], args[_K_TAN], args[_K_TAN_NEXT] = self.xi, self._k_tans[old], self._k_tans[turn]
         for _ in range(3):                          # a rebuilt table holds the guesses: one retry suffices
-            st = _kernel_observe(S, rl, rn, rc, self.dt, self.xi, self._k_tans[old], table.coef, table.x0,
-                                 table.inv_h, table.safe_lo, table.safe_hi, self.groove, self._k_friction,
-                                 self._k_gl, self.v_f, self._k_pose_n, self._guess, xi_next, self._k_tans[turn],
-                                 self._k_dq, self._th_next, self._k_th, self._k_u, self._Fl, self._k_Pc, m.set_arr)
+            st = _kernel_observe(*args)
             if st == OK:
                 break
             if st == OUT_OF_TABLE:          # an end node near the table's end: widen it, again
                 g0, g1 = float(self._guess[0]), float(self._guess[-1])     # the kernel's own guesses
-                table.ensure(min(g0, g1), max(g0, g1), self.t, self.n)
+                self.table.ensure(min(g0, g1), max(g0, g1), self.t, self.n)
+                self._kernel_table()
                 continue
             raise SimulationError(f"pymunk chain N = {self.chain.N}: non-finite node positions (blow-up)",
                                   self.t, self.n)
@@ -184,10 +205,7 @@ class ChannelRun(ChainDriver):
             raise SimulationError(f"pymunk chain N = {self.chain.N}: the path table does not cover the nodes' "
                                   f"guesses [{self._guess[0]:.6g}, {self._guess[-1]:.6g}] m after rebuilding",
                                   self.t, self.n)
-        self.P = self.Z[self.z_node]
         self.tan_c_next = self._tans[turn]
-        self.dq, self.Pc, self.th_next, self.xi_next = self._dq, self._Pc, self._th_next, xi_next
-        self.th, self.u, self.Fl = self._k_th, self._k_u, self._Fl
         return float(self.xi[0])
 
     def _observe_numpy(self) -> float:
@@ -196,7 +214,7 @@ class ChannelRun(ChainDriver):
         m, dt, table = self.model, self.dt, self.table
         S = self.S = m.read()
         Z = self.Z = m.Z                           # x + iy at 3 r, vx + i vy at 3 r + 1
-        P = self.P = Z[self.z_node]
+        P = Z[self.z_node]
         V = Z[self.z_node_v]
         q = np.multiply(V, dt, out=self._q)
         q += P                                     # x + dt v
@@ -242,7 +260,7 @@ class ChannelRun(ChainDriver):
         return (float(self.xi_next[0]) - self.s0_prev) / (2 * self.dt)
 
     def _head(self):
-        p = self.P[-1]
+        p = self.Z[self.z_head]
         return float(p.real), float(p.imag)
 
     def _energy(self):
@@ -284,10 +302,11 @@ class ChannelRun(ChainDriver):
         return {"f_link": link_loads(self.chain, G, th), "F_node": node_lateral(G, th), "tension": tension}
 
     def _shape(self) -> dict:
-        return {"x": self.P.real.copy(), "y": self.P.imag.copy(), "link_angle": self.th.copy()}
+        P = self.Z[self.z_node]
+        return {"x": P.real.copy(), "y": P.imag.copy(), "link_angle": self.th.copy()}
 
     def _check(self):
-        th, P = self.th, self.P
+        th, P = self.th, self.Z[self.z_node]
         ends = (0.5 * self.l) * (np.cos(th) + 1j * np.sin(th))
         C = self.Z[self.z_link]
         gaps = np.maximum(np.abs(C - ends - P[:-1]), np.abs(C + ends - P[1:]))
@@ -318,9 +337,9 @@ class ChannelRun(ChainDriver):
             self._drive(self.n)
         if self.need_write:
             m.write()
-        t0 = _time.perf_counter()
+        t0 = _perf_counter()
         m.space.step(dt)
-        self.step_seconds += _time.perf_counter() - t0
+        self.step_seconds += _perf_counter() - t0
         self.s0_prev = float(self.xi[0])
         self.S_prev = self.S
         self.xi = self.xi_next
