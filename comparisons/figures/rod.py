@@ -22,6 +22,16 @@ def _normals(x, y):
     return -dy / n, dx / n
 
 
+def _band(ax, xy, **kw):
+    """A filled polygon, as ax.fill draws it, with the data limits taken from its vertices at once
+    (ax.fill walks the outline's segments one by one in Python: 30 ms for a 1200-vertex band)."""
+    from matplotlib.patches import Polygon
+    band = ax.add_artist(Polygon(xy, closed=True, **kw))
+    ax.update_datalim(xy)
+    ax._request_autoscale_view()
+    return band
+
+
 def draw_rod(ax, fields, alpha_scale: float, force_scale: float, channel_xy=None, width=0.006,
              every: int = 4, label_forces=True, fig=None):
     """The rod along its centreline, alpha shaded as a band of half-width alpha*alpha_scale on the
@@ -41,7 +51,7 @@ def draw_rod(ax, fields, alpha_scale: float, force_scale: float, channel_xy=None
     a = np.asarray(fields.alpha) * alpha_scale
     poly_x = np.concatenate([x, (x + a * bx)[::-1]])
     poly_y = np.concatenate([y, (y + a * by)[::-1]])
-    sh = ax.fill(poly_x, poly_y, color="0.55", alpha=0.45, lw=0, label="alpha (shaded)")[0]
+    sh = _band(ax, np.column_stack([poly_x, poly_y]), color="0.55", alpha=0.45, lw=0, label="alpha (shaded)")
     rod = ax.plot(x, y, color="k", lw=1.6, label="continuum rod")[0]
     f = np.asarray(fields.f) * force_scale
     i = np.arange(0, len(x), every)

@@ -141,7 +141,10 @@ def finish_log_axis(axis, values=None):
         ticks = _log_ticks_between(lo, hi)
     axis.set_major_locator(FixedLocator(ticks))
     axis.set_major_formatter(FuncFormatter(_fmt_tick))
-    axis.set_minor_locator(LogLocator(subs=np.arange(2, 10) * 1.0))
+    # the 2..9 x 10^k minor ticks inside the view only: LogLocator also returns a decade beyond each
+    # end, and every tick matplotlib makes (drawn or not) costs five artists
+    minor = np.asarray(LogLocator(subs=np.arange(2, 10) * 1.0).tick_values(lo, hi), dtype=float)
+    axis.set_minor_locator(FixedLocator(minor[(minor >= lo * (1 - 1e-9)) & (minor <= hi * (1 + 1e-9))]))
     axis.set_minor_formatter(NullFormatter())
 
 
