@@ -236,3 +236,36 @@ def test_limits_section_outside_the_full_tier_says_what_it_needs(tmp_path):
     sec = limits_section(tmp_path, "quick")
     assert not sec["ran"] and sec["requirement"]["status"] == "not-checked"
     assert sec["requirement"]["checks"][0]["needs"] == "needs the full tier"
+
+
+def test_tail_layer_figure_and_section_carry_the_computed_verdict(small_study):
+    """The free-path section's figure (three continua, the resolved rod and the chains' limits over
+    l/L) and its verdict: the counts in the caption are the layer checks' own, and the page shows
+    the layer requirement's table and the figure."""
+    from activerod.comparisons.figures.tail_layer import plot_tail_layer, verdict
+    from activerod.comparisons.report.html import _extra_section
+    from activerod.comparisons.report.outputs import PageFiles
+    d, out = small_study
+    summ = out["cases"]["serpentine"]
+    # the fields the figure draws against: the paper's travel from s0(0), each continuum's stall
+    assert summ["travel"] == pytest.approx(summ["s0_ref_end"]["paper"] - summ["s0_start"])
+    assert summ["stall_ref"]["paper"] is None and 0.3 < summ["stall_ref"]["tail_free"] < 2.0
+    cap = plot_tail_layer(out, d / "layer.png")
+    assert (d / "layer.png").stat().st_size > 10_000
+    near = [c for c in out["layer_requirement"]["checks"]
+            if "tail-layer" in c["statement"] and "within" in c["statement"] and c["ran"]]
+    assert near, "the small study has c_lat >= 1e4: the layer checks ran"
+    n_pass = sum(bool(c["passed"]) for c in near)
+    assert f"in {n_pass} of {len(near)} checks" in cap and verdict(out) in cap
+    for model in ("tail-layer continuum", "resolved free-end rod", "tail-free continuum", "chains' N -> infinity"):
+        assert model in cap
+    sec = dict(out, layer_figure="layer.png", layer_caption=cap)
+    page = _extra_section("free_path_limits", "Free-path double limit", sec, PageFiles(d), False)
+    assert "layer.png" in page and html_escape(out["layer_requirement"]["statement"]) in page
+    # a row per check of both requirements: the double limit's and the tail-layer model's
+    assert page.count("<tr data-ran") == len(out["requirement"]["checks"]) + len(out["layer_requirement"]["checks"])
+
+
+def html_escape(text):
+    import html
+    return html.escape(text)

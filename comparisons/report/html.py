@@ -278,6 +278,12 @@ def _extra_section(key, title, sec, out_dir, single_file) -> str:
         h.append(_figure(out_dir, sec["figure"], "s0 error of the chains' N -> infinity limits against the paper's "
                          "and the tail-free continuum as c_lat grows, against l/L (l = (EJ/(c_lat V))^(1/3)).",
                          single_file))
+    if sec.get("layer_requirement"):      # the free-path section's third continuum (docs/tail-layer.md)
+        req = sec["layer_requirement"]
+        h.append(f"<p>{html.escape(req.get('statement', ''))} {_badge(req.get('status', 'not-checked'))}</p>")
+        h.append(_checks_table(req.get("checks") or []))
+    if sec.get("layer_figure"):
+        h.append(_figure(out_dir, sec["layer_figure"], sec.get("layer_caption") or "", single_file))
     budgets = sec.get("budgets") or {}
     if budgets:
         h.append("<table><tr><th>case</th><th>continuum</th><th>status</th><th>max |f| [N/m]</th>"

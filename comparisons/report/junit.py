@@ -64,6 +64,8 @@ def check_rows(doc: dict) -> list:
         sec = doc.get(key) or {}
         if sec.get("requirement"):
             rows += part_rows(key, "section", sec)
+        if sec.get("layer_requirement"):     # the free-path limits' tail-layer model, its own suite
+            rows += part_rows(key, "tail-layer", {"requirement": sec["layer_requirement"]})
         elif sec.get("error"):
             err = {"statement": "the section runs", "ran": True, "passed": False, "detail": sec["error"]}
             rows += [{"suite": f"{key}/section", "name": f"{key}/section/requirement/the section runs",

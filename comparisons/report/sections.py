@@ -10,6 +10,7 @@ from ..cases.registry import free_path_cases
 from ..checks.requirements import requirement
 from ..figures.budget import plot_map, plot_slip_sweep
 from ..figures.limits import plot_limits
+from ..figures.tail_layer import plot_tail_layer
 from ..figures.walls import walls_figure
 from ..studies import budget as B
 from ..studies import limits as LIM
@@ -75,6 +76,9 @@ def limits_section(out_dir, tier: str = "full", jobs: int = 1, cache: RunCache |
     out = LIM.run_limits(jobs=jobs, cache=cache)
     fig = plot_limits(out, Path(out_dir) / "limits.png")
     out["figure"] = fig.name
+    # the chains' limits beside the three continua and the resolved rod, the verdict in its caption
+    out["layer_figure"] = "limits-tail-layer.png"
+    out["layer_caption"] = plot_tail_layer(out, Path(out_dir) / out["layer_figure"])
     out["tables"] = {c: LIM.table_rows(s) for c, s in out["cases"].items()}
     out["ran"] = True
     return jsonable(out)

@@ -314,12 +314,13 @@ def _finish(doc, extra, code) -> None:
     """The cross-case requirements and code verification into the overall status, failures and the
     three V&V parts, then the glossary."""
     statuses = doc.pop("statuses")
-    for key in ("lateral_force_budget", "free_path_limits"):
-        req = (extra.get(key) or {}).get("requirement")
+    for key, part in (("lateral_force_budget", "requirement"), ("free_path_limits", "requirement"),
+                      ("free_path_limits", "layer_requirement")):
+        req = (extra.get(key) or {}).get(part)
         if req:
             statuses.append(req["status"])
             doc["findings" if req.get("finding") else "goals"].append(f"{key}: {req['statement']} -> {req['status']}")
-        elif (extra.get(key) or {}).get("error"):
+        elif part == "requirement" and (extra.get(key) or {}).get("error"):
             doc["failures"].append(f"{key}: {extra[key]['error']}")
     out_req = (extra.get("outside_model") or {}).get("requirement")
     if out_req:                         # a goal: an outside code's agreement is listed, it fails nothing
@@ -336,7 +337,8 @@ def _take_section_figures(extra, out_dir: Path, files: dict) -> None:
     """A single-file page embeds the cross-case sections' figures too (the sections draw them into
     out_dir): read into files and removed from the folder, so that only the page stays."""
     for sec in extra.values():
-        names = [f.get("file") for f in (sec or {}).get("figures") or []] + [(sec or {}).get("figure")]
+        names = [f.get("file") for f in (sec or {}).get("figures") or []] + [(sec or {}).get(k)
+                                                                           for k in ("figure", "layer_figure")]
         for name in filter(None, names):
             p = out_dir / name
             if p.is_file() and name not in files:

@@ -300,7 +300,11 @@ def summarise_records(case_name: str, horizon: float, params: dict, records: lis
     out["s0_ref_end"] = s0_ref
     free_ref = reference(case, REFS["tail_free"], horizon)
     stall_ref = free_ref.t_final if free_ref.status == "stalled" else None
-    dist = s0_ref["paper"] - float(reference(case, {}, horizon).s0[0])
+    s0_start = float(reference(case, {}, horizon).s0[0])
+    dist = s0_ref["paper"] - s0_start
+    # what the figures draw the s0 gaps against: the start, the paper's travel, each continuum's stall
+    out["s0_start"], out["travel"] = s0_start, dist
+    out["stall_ref"] = {k: _end_state(reference(case, ov, horizon))["stall_time"] for k, ov in REFS.items()}
     out["continua_gap"] = gap = continua_gap(case, horizon)
     for lay, by_c in layouts.items():
         c_lats = sorted(by_c)
