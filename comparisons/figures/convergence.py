@@ -140,7 +140,7 @@ def plot_convergence(summary, file, metrics=None, study=None):
     ncol = min(2, len(names))
     nrow = int(math.ceil(len(names) / ncol))
     # at least 8 in wide: the shared legend below the panels must fit a one-panel figure too
-    fig, axes = new_figure(nrow, ncol, width=max(5.0 * ncol + 0.6, 8.0), height=3.9 * nrow + 0.5)
+    fig, axes = new_figure(nrow, ncol, width=max(5.0 * ncol + 0.6, 8.0), height=3.9 * nrow + 0.5, panels=len(names))
     allN = sorted({int(n) for d in lays.values() for n in d["links"]})
     for ax, name in zip(axes.ravel(), names):
         twin = f"{name}_tail_free" if any(f"{name}_tail_free" in d["errors"] for d in lays.values()) else None
@@ -169,8 +169,6 @@ def plot_convergence(summary, file, metrics=None, study=None):
         ax.set_xlabel("N (links)")
         ax.set_ylabel(METRIC_AXIS.get(name, f"{name} error [-]"))
         ax.set_title(METRIC_TITLE.get(name, name), loc="left")
-    for ax in axes.ravel()[len(names):]:
-        ax.axis("off")
     handles = {}
     for ax in axes.ravel()[:len(names)]:
         for hd, lb in zip(*ax.get_legend_handles_labels()):

@@ -104,6 +104,20 @@ def created_path_upto(ref, xi_end, n=1500):
     return cp.point(np.linspace(cp.xi_min, hi, n))
 
 
+def _label_outer(ax, stacked: bool, first: bool, last: bool):
+    """Axis labels and tick labels on the outer panels only: every frame has the same limits, and
+    each tick label laid out and drawn is a text artist (the stacked frames' x below the last, the
+    side-by-side frames' y left of the first)."""
+    if stacked and not last:
+        ax.tick_params(labelbottom=False)
+    else:
+        ax.set_xlabel("x [m]")
+    if not stacked and not first:
+        ax.tick_params(labelleft=False)
+    else:
+        ax.set_ylabel("y [m]")
+
+
 def plot_snapshots(fields_list, title, file, L, channel_xy_fn=None, chain_snaps=None, chain_label=None,
                    paths=None, trails=None, lead=None):
     """One panel per snapshot time (the paper's figure layout). paths: per panel a list of
@@ -119,11 +133,11 @@ def plot_snapshots(fields_list, title, file, L, channel_xy_fn=None, chain_snaps=
     if aspect > 0.45:    # compact bodies (the spirals): the frames side by side, as in the paper
         w = min(11.0, 3.8 * n)
         fig, axes = new_figure(1, n, width=w, height=w / n * 0.85 * min(aspect, 1.3) + 1.5)
-        panels = axes[0, :]
+        panels, stacked = axes[0, :], False
         ncols = 4 if n >= 3 else 2
     else:                # long bodies (the sinusoids, serpentines): the frames one above the other
         fig, axes = new_figure(n, 1, width=7.5, height=2.1 * n + 1.1)
-        panels = axes[:, 0]
+        panels, stacked = axes[:, 0], True
         ncols = 2
     a_s, f_s = scales_for(fields_list, L)
     for k, (ax, fl) in enumerate(zip(panels, fields_list)):
@@ -141,8 +155,7 @@ def plot_snapshots(fields_list, title, file, L, channel_xy_fn=None, chain_snaps=
         ax.set_ylim(*ylim)
         ax.xaxis.set_major_locator(MaxNLocator(5))
         ax.set_title(f"({k + 1}) t = {fl.t:.3g} s,  s0 = {fl.s0:.4g} m", loc="left")
-        ax.set_xlabel("x [m]")
-        ax.set_ylabel("y [m]")
+        _label_outer(ax, stacked, first=k == 0, last=k == n - 1)
     handles = {}
     for ax in panels:
         for hd, lb in zip(*ax.get_legend_handles_labels()):

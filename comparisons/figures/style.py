@@ -10,7 +10,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.ticker import FixedLocator, FuncFormatter, LogLocator, MaxNLocator, NullFormatter  # noqa: E402
+from matplotlib.ticker import FixedLocator, FuncFormatter, LogLocator, MaxNLocator, NullFormatter, NullLocator  # noqa: E402
 
 from .layout import fixed_layout  # noqa: E402
 
@@ -46,16 +46,26 @@ def n_color(N):
     return COLORS.get(int(N), "#7f7f7f")
 
 
-def new_figure(nrows=1, ncols=1, width=7.5, height=None, layout="fixed", **kw):
+def new_figure(nrows=1, ncols=1, width=7.5, height=None, layout="fixed", panels=None, **kw):
     """A figure in the style. layout "fixed": the grid is placed once, at finish, from the sizes of
     its titles, labels and legends (figures.layout: no drawing pass, a third of the cost of a saved
-    figure under constrained layout); "constrained": matplotlib's, for a figure that needs it."""
+    figure under constrained layout); "constrained": matplotlib's, for a figure that needs it.
+    panels: only the first so many cells of the grid get an axes (None in the others), since an
+    empty axes costs as much to create as a drawn one."""
+    size, mode = (width, height or 3.0 * nrows + 0.4), "constrained" if layout == "constrained" else None
     with plt.rc_context(STYLE):
-        fig, axes = plt.subplots(nrows, ncols, figsize=(width, height or 3.0 * nrows + 0.4),
-                                 layout="constrained" if layout == "constrained" else None, squeeze=False, **kw)
+        if panels is None or panels >= nrows * ncols:
+            fig, axes = plt.subplots(nrows, ncols, figsize=size, layout=mode, squeeze=False, **kw)
+        else:
+            fig = plt.figure(figsize=size, layout=mode)
+            gs = fig.add_gridspec(nrows, ncols, **kw.pop("gridspec_kw", {}))
+            axes = np.full((nrows, ncols), None, dtype=object)
+            for i in range(panels):
+                axes.flat[i] = fig.add_subplot(gs[i // ncols, i % ncols], **kw)
     fig._fixed_layout = layout == "fixed"
     for ax in axes.ravel():
-        _restyle(ax)
+        if ax is not None:
+            _restyle(ax)
     fig._captions = []   # (artist, text): a caption phrase per drawn element
     return fig, axes
 
@@ -169,14 +179,29 @@ def page_dpi(fig, dpi=DPI) -> float:
     return min(dpi, PAGE_PX / fig.get_figwidth())
 
 
+def view_ticks(axis):
+    """A linear axis' major ticks fixed at its locator's values inside the final view: a locator
+    also returns a tick beyond each end, and matplotlib makes (five artists for) every one."""
+    lo, hi = sorted(axis.get_view_interval())
+    if isinstance(axis.get_major_locator(), (FixedLocator, NullLocator)):
+        return
+    tol = 1e-10 * max(abs(lo), abs(hi), hi - lo)
+    vals = [v for v in axis.get_major_locator()() if lo - tol <= v <= hi + tol]
+    axis.set_major_locator(FixedLocator(vals))
+
+
 def finish(fig, file, dpi=DPI):
-    """Labelled ticks on every log axis, the fixed layout, then save (recording the labelled ticks)
-    at the page's resolution and close."""
+    """Labelled ticks on every log axis, linear axes' ticks only inside the view, the fixed layout,
+    then save (recording the labelled ticks) at the page's resolution and close."""
     for ax in fig.axes:
         if ax.get_xscale() == "log":
             finish_log_axis(ax.xaxis, getattr(ax, "_tick_values_x", None))
+        elif ax.get_xscale() == "linear":
+            view_ticks(ax.xaxis)
         if ax.get_yscale() == "log":
             finish_log_axis(ax.yaxis)
+        elif ax.get_yscale() == "linear":
+            view_ticks(ax.yaxis)
     if getattr(fig, "_fixed_layout", False):
         fixed_layout(fig)
     fig.savefig(file, dpi=page_dpi(fig, dpi))

@@ -27,7 +27,7 @@ def walls_figure(case, specs, results, file) -> str:
     tt = np.linspace(0.0, ref.t_final, 600)
     s_ref, v_ref = s0_of(ref, tt)
     plots.note(fig, a_v.plot(tt, v_ref, "k-", lw=1.8, label="continuum")[0], "the continuum (black)")
-    trajs = {}
+    trajs, labels = {}, {}
     for rep, spec, res in zip(REPRESENTATIONS, specs, results):
         if not res.get("trajectory"):
             continue
@@ -35,7 +35,7 @@ def walls_figure(case, specs, results, file) -> str:
         trajs[rep] = tr
         t, s0 = np.asarray(tr.time), np.asarray(tr.s0)
         both = t <= ref.t_final + 1e-12    # only where the continuum run exists
-        lab = f"{rep} chain N = {spec['links']}"
+        lab = labels[rep] = f"{rep} chain N = {spec['links']}"
         plots.note(fig, a_s0.plot(t[both], (s0[both] - np.interp(t[both], tt, s_ref)) * 1e3, color=COLOR[rep],
                                   label=lab)[0], f"the {rep} chain ({'blue' if rep == 'groove' else 'red'})")
         a_v.plot(t, np.asarray(tr.s0_dot), color=COLOR[rep], lw=1.0, label=lab)
@@ -54,12 +54,16 @@ def walls_figure(case, specs, results, file) -> str:
     a_s0.set_xlabel("t [s]")
     a_s0.set_ylabel("s0 - s0_continuum [mm]")
     a_s0.set_title("s0: chains minus the continuum", loc="left")
-    a_s0.legend()
     a_v.set_xlabel("t [s]")
     a_v.set_ylabel("s0' [m/s]")
     a_v.set_title("speed s0'(t)", loc="left")
-    a_v.legend(loc="lower right")
-    _force_panels(fig, a_f, a_df, ref, trajs)
+    _force_panels(fig, a_f, a_df, ref, trajs, labels)
+    # one legend for the four panels: a chain is the same colour and label in each
+    handles = {}
+    for ax in (a_s0, a_v, a_f, a_df):
+        for hd, lb in zip(*ax.get_legend_handles_labels()):
+            handles.setdefault(lb, hd)
+    fig.legend(list(handles.values()), list(handles), loc="outside lower center", ncols=len(handles))
     fig.suptitle(f"{case.name}: {specs[0]['engine']} chain in the groove model and between literal walls")
     plots.finish(fig, file)
     return plots.caption(fig, f"{case.name}: the two channel representations of the " f"{specs[0]['engine']} chain side by side "
@@ -67,7 +71,7 @@ def walls_figure(case, specs, results, file) -> str:
                          ["Wall forces are averaged over the engine's force window (contacts chatter)"])
 
 
-def _force_panels(fig, a_f, a_df, ref, trajs):
+def _force_panels(fig, a_f, a_df, ref, trajs, labels):
     snaps = {rep: _force_snapshot(tr) for rep, tr in trajs.items()}
     snaps = {k: v for k, v in snaps.items() if v is not None}
     if not snaps:
@@ -77,14 +81,13 @@ def _force_panels(fig, a_f, a_df, ref, trajs):
     t_snap = next(iter(snaps.values())).t
     fl = ref.fields(min(t_snap, ref.t_final))
     lim = 3.0 * max(float(np.max(np.abs(fl.f))), 1e-12)
-    plots.note(fig, a_f.plot(fl.s, fl.f, "k-", lw=1.8, label="continuum f")[0], "continuum f (black)")
+    plots.note(fig, a_f.plot(fl.s, fl.f, "k-", lw=1.8, label="continuum")[0], "continuum f (black)")
     for rep, sn in snaps.items():
-        a_f.plot(sn.s_link, sn.f_link, ".-", ms=3, lw=0.7, color=COLOR[rep], label=f"{rep} chain")
+        a_f.plot(sn.s_link, sn.f_link, ".-", ms=3, lw=0.7, color=COLOR[rep], label=labels[rep])
     a_f.set_ylim(-lim, lim)
     a_f.set_xlabel("s [m]")
     a_f.set_ylabel("f [N/m]")
     a_f.set_title(f"lateral force at t = {t_snap:.3g} s (clipped at +-3 max|f|)", loc="left")
-    a_f.legend(loc="lower right")
     if len(snaps) == 2 and len(snaps["groove"].f_link) == len(snaps["walls"].f_link):
         g, w = snaps["groove"], snaps["walls"]
         df = np.asarray(w.f_link) - np.asarray(g.f_link)
@@ -92,7 +95,6 @@ def _force_panels(fig, a_f, a_df, ref, trajs):
                    "the per-link force difference walls - groove (grey)")
         a_df.set_ylim(-lim, lim)
         a_df.axhline(0, color="k", lw=0.6)
-        a_df.legend(loc="lower right")
     a_df.set_xlabel("s [m]")
     a_df.set_ylabel("f_walls - f_groove [N/m]")
     a_df.set_title("force difference, same scale", loc="left")
