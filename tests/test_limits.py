@@ -253,17 +253,24 @@ def test_tail_layer_figure_and_section_carry_the_computed_verdict(small_study):
     cap = plot_tail_layer(out, d / "layer.png")
     assert (d / "layer.png").stat().st_size > 10_000
     near = [c for c in out["layer_requirement"]["checks"]
-            if "tail-layer" in c["statement"] and "within" in c["statement"] and c["ran"]]
-    assert near, "the small study has c_lat >= 1e4: the layer checks ran"
-    n_pass = sum(bool(c["passed"]) for c in near)
-    assert f"in {n_pass} of {len(near)} checks" in cap and verdict(out) in cap
+            if "tail-layer" in c["statement"] and "nearer" in c["statement"] and c["ran"]]
+    goals = [c for c in out["layer_goals"] if c["ran"]]
+    assert near and len(goals) == len(near), "the small study has c_lat >= 1e4: the layer checks ran"
+    assert all(c["goal"] for c in goals) and not any(c.get("goal") for c in out["layer_requirement"]["checks"])
+    n_near, n_goal = sum(bool(c["passed"]) for c in near), sum(bool(c["passed"]) for c in goals)
+    assert f"in {n_near} of {len(near)} checks" in cap and f"in {n_goal} of {len(goals)}" in cap
+    assert verdict(out) in cap and out["layer_requirement"]["status"] in cap
+    # a goal is met only where the share is within the quarter, and the quarter is stricter than the claim
+    for g, c in zip(goals, near):
+        assert g["passed"] == (g["value"] <= 0.25) and (not g["passed"] or c["passed"])
     for model in ("tail-layer continuum", "resolved free-end rod", "tail-free continuum", "chains' N -> infinity"):
         assert model in cap
     sec = dict(out, layer_figure="layer.png", layer_caption=cap)
     page = _extra_section("free_path_limits", "Free-path double limit", sec, PageFiles(d), False)
     assert "layer.png" in page and html_escape(out["layer_requirement"]["statement"]) in page
     # a row per check of both requirements: the double limit's and the tail-layer model's
-    assert page.count("<tr data-ran") == len(out["requirement"]["checks"]) + len(out["layer_requirement"]["checks"])
+    assert page.count("<tr data-ran") == (len(out["requirement"]["checks"]) + len(out["layer_requirement"]["checks"])
+                                          + len(out["layer_goals"]))
 
 
 def html_escape(text):

@@ -42,6 +42,9 @@ def format_limits(out: dict) -> str:
         lines.append(f"requirement [{req['status']}]: {req['statement']}")
         for c in req["checks"]:
             lines.append(f"  [{tag(c)}] {c['statement']}: {c['detail']}" + (f" ({c['needs']})" if c.get("needs") else ""))
+    if out.get("layer_goals"):
+        lines.append("goals (the tail-layer model within a quarter of the tail-free gap; a miss fails nothing):")
+        lines += [f"  [{tag(c)}] {c['statement']}: {c['detail']}" for c in out["layer_goals"]]
     cost = out["cost"]
     total = f" ({cost['wall_total']:.1f} s with the metrics)" if cost.get("wall_total") is not None else ""
     lines.append(f"wall {cost['wall']:.1f} s{total}; CPU of the runs {cost['cpu_runs']:.1f} s ({cost['cached']} cached); per N: "

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..studies.limits_checks import _finite, layer_requirement
+from ..studies.limits_checks import LAYER_LAYOUTS, _finite, layer_goals, layer_requirement
 from .style import caption, finish, new_figure, note
 
 # (gap key, marker, colour, name) of the per-c_lat continua; the paper's and the tail-free one do not
@@ -84,17 +84,20 @@ def _gaps(ax, fig, d: dict) -> None:
 
 
 def verdict(out: dict) -> str:
-    """The tail-layer model's verdict from its checks (layer_requirement): how many of its
-    within-a-quarter checks hold at c_lat >= 1e4, which miss, and the rates."""
-    req = out.get("layer_requirement") or layer_requirement(list(out["cases"].values()))
-    mine = [c for c in req["checks"] if "tail-layer" in c["statement"] and c["ran"]]
-    near = [c for c in mine if "within" in c["statement"]]
-    miss = [c["statement"].split(": the")[0] + f" ({c['value']:.2f})" for c in near if not c["passed"]]
-    rates = [c["detail"].split(" (")[0] for c in mine if "closes faster" in c["statement"]]
-    text = (f"Verdict ({req['status']}): the tail-layer model is within a quarter of the tail-free model's gap in "
-            f"{sum(bool(c['passed']) for c in near)} of {len(near)} checks (s0 at the horizon, stall time) at "
-            "c_lat >= 1e4")
-    text += f"; it misses at {', '.join(miss)}" if miss else ""
+    """The tail-layer model's verdict from its checks: the requirement's status (nearer the chains'
+    limit than the tail-free model, faster closing), how many of the goals (within a quarter of the
+    tail-free gap at c_lat >= 1e4) are met, which are missed and by what share, and the rates."""
+    summaries = list(out["cases"].values())
+    req = out.get("layer_requirement") or layer_requirement(summaries)
+    goals = [c for c in (out.get("layer_goals") or layer_goals(summaries)) if c["ran"]]
+    nearer = [c for c in req["checks"] if "tail-layer" in c["statement"] and "nearer" in c["statement"] and c["ran"]]
+    miss = [c["statement"].split(": the")[0] + f" ({c['value']:.2f})" for c in goals if not c["passed"]]
+    rates = [c["detail"].split(" (")[0] for c in req["checks"] if "closes faster" in c["statement"] and c["ran"]]
+    text = (f"Verdict: requirement {req['status']}; the tail-layer model is nearer the chains' limit than the "
+            f"tail-free model in {sum(bool(c['passed']) for c in nearer)} of {len(nearer)} checks, within a quarter of "
+            f"the tail-free gap (the goal) in {sum(bool(c['passed']) for c in goals)} of {len(goals)} (s0 at the horizon, "
+            "stall time, c_lat >= 1e4)")
+    text += f"; the goal is missed at {', '.join(miss)}" if miss else ""
     if rates:
         text += "; the remaining gap closes at " + "; ".join(rates)
     return text
@@ -125,8 +128,9 @@ def plot_tail_layer(out: dict, path) -> str:
             ax.set_yticks([])
         ax.set_title(f"{name}: stall time")
         ax = axes[2, j]
-        _gaps(ax, fig, next(iter(summ["layouts"].values())))
-        ax.set_title(f"{name}: gap that remains, s0 at the horizon")
+        lay = next(iter(summ["layouts"]))
+        _gaps(ax, fig, summ["layouts"][lay])
+        ax.set_title(f"{name}: gap that remains, s0 ({lay})")
         ax.set_ylabel("|chain limit - model| / travel [-]")
         c_lats = next(iter(summ["layouts"].values()))["c_lats"]
         ax.set_xlabel("tail-layer width l / L,  l = (EJ / (c_lat V))^(1/3)\nticks at c_lat = "
@@ -134,7 +138,9 @@ def plot_tail_layer(out: dict, path) -> str:
         for i in range(3):
             if axes[i, j].lines:
                 axes[i, j].legend(fontsize=6.5, loc="best")
+    others = sorted({lay for s in out["cases"].values() for lay in s["layouts"]} - set(LAYER_LAYOUTS))
     text = caption(fig, "The chains' N -> infinity limits at each c_lat against the continua, over the tail-layer "
-                   "width l/L", [verdict(out)])
+                   "width l/L", [verdict(out)] + ([f"the {', '.join(others)} chains' limits are drawn but not held to the "
+                                                 "models: their stiffer end joint is not a free end"] if others else []))
     finish(fig, Path(path))
     return text

@@ -282,6 +282,10 @@ def _extra_section(key, title, sec, out_dir, single_file) -> str:
         req = sec["layer_requirement"]
         h.append(f"<p>{html.escape(req.get('statement', ''))} {_badge(req.get('status', 'not-checked'))}</p>")
         h.append(_checks_table(req.get("checks") or []))
+    if sec.get("layer_goals"):
+        h.append("<p>Goals (listed apart, a miss fails nothing): the tail-layer model within a quarter of the "
+                 "tail-free model's gap</p>")
+        h.append(_checks_table(sec["layer_goals"]))
     if sec.get("layer_figure"):
         h.append(_figure(out_dir, sec["layer_figure"], sec.get("layer_caption") or "", single_file))
     budgets = sec.get("budgets") or {}

@@ -65,7 +65,8 @@ def check_rows(doc: dict) -> list:
         if sec.get("requirement"):
             rows += part_rows(key, "section", sec)
         if sec.get("layer_requirement"):     # the free-path limits' tail-layer model, its own suite
-            rows += part_rows(key, "tail-layer", {"requirement": sec["layer_requirement"]})
+            rows += part_rows(key, "tail-layer", {"requirement": sec["layer_requirement"],
+                                                  "goals": sec.get("layer_goals") or []})
         elif sec.get("error"):
             err = {"statement": "the section runs", "ran": True, "passed": False, "detail": sec["error"]}
             rows += [{"suite": f"{key}/section", "name": f"{key}/section/requirement/the section runs",

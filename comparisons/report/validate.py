@@ -322,6 +322,11 @@ def _finish(doc, extra, code) -> None:
             doc["findings" if req.get("finding") else "goals"].append(f"{key}: {req['statement']} -> {req['status']}")
         elif part == "requirement" and (extra.get(key) or {}).get("error"):
             doc["failures"].append(f"{key}: {extra[key]['error']}")
+    goals = (extra.get("free_path_limits") or {}).get("layer_goals") or []
+    if goals:                           # the tail-layer model's goals: listed, they fail nothing
+        met = sum(bool(c.get("passed")) for c in goals if c.get("ran"))
+        doc["goals"].append(f"free_path_limits: the tail-layer model within a quarter of the tail-free gap: "
+                            f"{met} of {sum(bool(c.get('ran')) for c in goals)} met")
     out_req = (extra.get("outside_model") or {}).get("requirement")
     if out_req:                         # a goal: an outside code's agreement is listed, it fails nothing
         doc["goals"].append(f"outside_model: {out_req['statement']} -> {out_req['status']}")

@@ -21,7 +21,8 @@ from ..metrics.convergence import observed_order, richardson
 from ..metrics.errors import s0_error
 from ..metrics.reference import s0_of, solve_continuum
 # the requirements live in limits_checks; STATEMENT, _check, limit_checks stay importable from here
-from .limits_checks import STATEMENT, _check, _finite, layer_requirement, limit_checks, limits_requirement  # noqa: F401
+from .limits_checks import (STATEMENT, _check, _finite, layer_goals, layer_requirement, limit_checks,  # noqa: F401
+                            limits_requirement)
 from ..study.runner import jsonable, make_executor, make_spec, reference, run_metrics, run_specs
 
 ENGINE = CROSS_STUDY_ENGINE["free_path_limits"]
@@ -385,7 +386,8 @@ def run_limits(cases=CASES, links=LINKS, c_lats=C_LATS, layouts=LAYOUTS, jobs: i
     cost["wall_total"] = time.perf_counter() - t0      # with the metrics and the references
     skipped = {c: [] if not prune else skipped_cells(c, links, c_lats, layouts) for c in cases}
     return {"cases": by_case, "requirement": limits_requirement(list(by_case.values())),
-            "layer_requirement": layer_requirement(list(by_case.values())), "cost": cost,
+            "layer_requirement": layer_requirement(list(by_case.values())),
+            "layer_goals": layer_goals(list(by_case.values())), "cost": cost,
             "links": list(links), "c_lats": list(c_lats), "layouts": list(layouts), "skipped": skipped}
 
 
