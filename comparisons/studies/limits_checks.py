@@ -55,7 +55,7 @@ def limit_checks(summary: dict) -> list:
 
 LAYER_C_MIN = 1e4     # the tail-layer model is measured where l/lam <= 0.15 (c_lat >= 1e4)
 # what a first-order correction claims: nearer the chains' limit than the tail-free model at every c_lat
-# (share of its gap < 1), and a gap that closes faster in l/L; the brief's target, a quarter of the
+# (share of its gap < 1), and a gap that closes faster in l/L; the target, a quarter of the
 # tail-free gap, is a goal: met or missed, listed apart, it fails nothing
 LAYER_CLAIM = 1.0
 LAYER_FRACTION = 0.25
@@ -123,7 +123,7 @@ def layer_checks(summary: dict) -> list:
 
 
 def layer_goals(summaries: list) -> list:
-    """The brief's target as goals: the tail-layer model within LAYER_FRACTION of the tail-free
+    """The target as goals: the tail-layer model within LAYER_FRACTION of the tail-free
     model's gap at every c_lat >= LAYER_C_MIN (met or missed; a miss fails nothing)."""
     return [c for s in summaries for c in _per_c_lat(s, "layer", LAYER_FRACTION, goal=True)]
 
