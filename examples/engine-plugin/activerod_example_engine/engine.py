@@ -56,6 +56,7 @@ class ChainScipyEngine(Engine):
     default_layout = "end-corrected"
     Options = ChainScipyOptions
     max_links = MAX_LINKS
+    Run = ChainScipyRun         # what prepare() builds
     dt_limit_reason = "the ODE solver is adaptive; dt only sets the record spacing"
 
     def versions(self) -> dict:
@@ -74,4 +75,4 @@ class ChainScipyEngine(Engine):
 
     def prepare(self, problem, settings, options) -> ChainScipyRun:
         self.check(problem, settings, options)
-        return ChainScipyRun(problem, build_chain(problem.rod, settings.N, settings.layout), settings, options)
+        return self.Run(problem, build_chain(problem.rod, settings.N, settings.layout), settings, options)

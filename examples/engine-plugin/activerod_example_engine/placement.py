@@ -93,7 +93,7 @@ class ChainOnPath:
             for Fi, ai, bi in zip(F.tolist(), a, b):   # forward substitution (N scalars: plain floats)
                 step.append((-Fi + ai * step[-1]) / bi)
             xi = xi + np.array(step)
-        raise SimulationError(f"chain-scipy: the chord placement did not converge at s0 = {s0:.9g} m "
+        raise SimulationError(f"the chain's chord placement did not converge at s0 = {s0:.9g} m "
                               f"(largest chord error {np.max(np.abs(F)):.3g} m)")
 
     def geometry(self, s0: float) -> dict:

@@ -24,6 +24,8 @@ ENERGY_POINTS = 50              # records besides the solver's steps at which th
 class ChainScipyRun:
     """A prepared run: the inscribed chain, its ODE and the record schedule; run() once."""
 
+    engine = ENGINE             # the name its records and messages carry (a subclass may rename it)
+
     def __init__(self, problem, chain, settings, options):
         self.problem, self.chain, self.options = problem, chain, options
         self.t_end = float(settings.t_end if settings.t_end is not None else problem.t_end)
@@ -46,7 +48,7 @@ class ChainScipyRun:
         try:
             G = self.model.geometry(s0)
         except PathDomainError as exc:
-            raise SimulationError(f"{ENGINE}: a node left the path ({exc})", t) from None
+            raise SimulationError(f"{self.engine}: a node left the path ({exc})", t) from None
         except SimulationError as exc:         # the placement's own failure: say when
             raise SimulationError(str(exc), t) from None
         M, dM = self.model.mass(G)
@@ -123,7 +125,7 @@ class ChainScipyRun:
         sol = solve_ivp(self.rhs, (0.0, self.t_end), [pb.s0_init, pb.s0dot_init, 0.0, 0.0],
                         method=opt.method, rtol=opt.rtol, atol=opt.atol, events=events, dense_output=True)
         if sol.status < 0:
-            traj = self._trajectory(sol, wall0, "failed", f"{ENGINE}: solve_ivp failed: {sol.message}")
+            traj = self._trajectory(sol, wall0, "failed", f"{self.engine}: solve_ivp failed: {sol.message}")
             raise SimulationError(traj.message, float(sol.t[-1]), len(sol.t) - 1, partial=traj)
         if sol.status == 1:
             msg = f"s0 reached s0_stop = {pb.s0_stop:g} m at t = {sol.t[-1]:.9g} s"
@@ -152,12 +154,12 @@ class ChainScipyRun:
                 "friction_dissipation": float(Y[3, -1]), "max_joint_gap": gap,
                 "wall_seconds": _time.perf_counter() - wall0,
                 "solver": self.options.method, "solver_message": str(sol.message)}
-        params = {"engine": ENGINE, "rtol": self.options.rtol, "atol": self.options.atol,
+        params = {"engine": self.engine, "rtol": self.options.rtol, "atol": self.options.atol,
                   "method": self.options.method, "friction_speed": self.options.friction_speed,
                   "node_mass_fraction": self.options.node_mass_fraction, "scipy": scipy.__version__,
                   "chain": self.chain.describe(), "s0_init": self.problem.s0_init,
                   "s0dot_init": self.problem.s0dot_init, "s0_stop": self.problem.s0_stop}
-        return Trajectory(engine=ENGINE, links=self.chain.N, layout=self.chain.layout, dt=self.record_dt,
+        return Trajectory(engine=self.engine, links=self.chain.N, layout=self.chain.layout, dt=self.record_dt,
                           params=params, time=times, s0=Y[0].copy(), s0_dot=Y[1].copy(), snapshots=snaps,
                           diagnostics=diag, head=np.asarray(heads).reshape(-1, 2), status=status,
                           message=message)
