@@ -66,6 +66,23 @@ def test_narrow_log_span_still_has_two_labels(tmp_path):
     _log_axes_ok(f)
 
 
+@pytest.mark.parametrize("lo, hi", [(0.1016937510823303, 0.2603360027707656), (0.205, 0.29), (3.1, 3.3), (91.0, 99.0)])
+def test_log_axis_of_any_span_gets_two_labelled_ticks(lo, hi):
+    """A view that holds one 1..9 x 10^k value and is already as wide as the first widening (the CPU
+    seconds of a work-precision diagram, 0.1017 .. 0.2603 s, held only 0.2) is widened until two fit."""
+    from activerod.comparisons.figures.style import finish_log_axis
+    fig, axes = plots.new_figure(1, 1)
+    ax = axes[0, 0]
+    ax.set_xscale("log")
+    ax.set_xlim(lo, hi)
+    finish_log_axis(ax.xaxis)
+    v0, v1 = sorted(ax.xaxis.get_view_interval())
+    ticks = [t for t in ax.xaxis.get_major_locator()() if v0 * (1 - 1e-9) <= t <= v1 * (1 + 1e-9)]
+    import matplotlib.pyplot as plt
+    plt.close(fig)
+    assert len(ticks) >= 2 and v0 <= lo * (1 + 1e-12) and v1 >= hi * (1 - 1e-12)
+
+
 def test_caption_names_only_drawn_lines():
     fig, axes = plots.new_figure(1, 1)
     ax = axes[0, 0]

@@ -132,6 +132,20 @@ def _log_ticks_between(lo, hi):
     return None
 
 
+def _widened(lo, hi):
+    """(lo, hi, ticks): the view widened around its centre, by 1.6 each way or, where the span is
+    already that wide (0.1017 .. 0.2603 holds only 0.2), by 1.25 more each time, until two 1..9 x 10^k
+    ticks fit (a span of a decade always holds them)."""
+    c, f = math.sqrt(lo * hi), 1.6
+    while f * f < hi / lo * (1 + 1e-9):
+        f *= 1.25
+    while True:
+        ticks = _log_ticks_between(c / f, c * f)
+        if ticks:
+            return c / f, c * f, ticks
+        f *= 1.25
+
+
 def finish_log_axis(axis, values=None):
     """Labelled ticks on a log axis: at the given values (e.g. the runs' N), else decades, else
     1-2-5 or 1..9 x 10^k when the span is under a decade; plain-text labels (mathtext is slow)."""
@@ -144,11 +158,9 @@ def finish_log_axis(axis, values=None):
             ticks = _log_ticks_between(lo, hi) or ticks
     else:
         ticks = _log_ticks_between(lo, hi)
-    if not ticks:   # a span too narrow for two 1..9 ticks: widen it by a factor around the centre
-        c = math.sqrt(lo * hi)
-        axis.set_view_interval(c / 1.6, c * 1.6, ignore=True)
-        lo, hi = c / 1.6, c * 1.6
-        ticks = _log_ticks_between(lo, hi)
+    if len(ticks or ()) < 2:   # a span too narrow for two 1..9 ticks: widen it around the centre
+        lo, hi, ticks = _widened(lo, hi)
+        axis.set_view_interval(lo, hi, ignore=True)
     axis.set_major_locator(FixedLocator(ticks))
     axis.set_major_formatter(FuncFormatter(_fmt_tick))
     # the 2..9 x 10^k minor ticks inside the view only: LogLocator also returns a decade beyond each
