@@ -90,9 +90,10 @@ def verdict(out: dict) -> str:
     summaries = list(out["cases"].values())
     req = out.get("layer_requirement") or layer_requirement(summaries)
     goals = [c for c in (out.get("layer_goals") or layer_goals(summaries)) if c["ran"]]
-    nearer = [c for c in req["checks"] if "tail-layer" in c["statement"] and "nearer" in c["statement"] and c["ran"]]
+    mine = [c for c in req["checks"] if c.get("model") == "tail-layer" and c["ran"]]
+    nearer = [c for c in mine if c.get("claim") == "share"]
     miss = [c["statement"].split(": the")[0] + f" ({c['value']:.2f})" for c in goals if not c["passed"]]
-    rates = [c["detail"].split(" (")[0] for c in req["checks"] if "closes faster" in c["statement"] and c["ran"]]
+    rates = [c["detail"].split(" (")[0] for c in mine if c.get("claim") == "rate"]
     text = (f"Verdict: requirement {req['status']}; the tail-layer model is nearer the chains' limit than the "
             f"tail-free model in {sum(bool(c['passed']) for c in nearer)} of {len(nearer)} checks, within a quarter of "
             f"the tail-free gap (the goal) in {sum(bool(c['passed']) for c in goals)} of {len(goals)} (s0 at the horizon, "
@@ -104,8 +105,9 @@ def verdict(out: dict) -> str:
 
 
 def plot_tail_layer(out: dict, path) -> str:
-    """The figure at path; returns its caption. Three rows per case over l/L: s0 at the horizon / stall over the paper's travel, the stall time,
-    and the |gaps| to the tail-free, tail-layer and resolved continua with their rates."""
+    """The figure at path; returns its caption. Three rows per case over l/L: s0 at the horizon or the
+    stall relative to the tail-free continuum (over the paper's travel), the stall time, and the
+    |gaps| to the tail-free, tail-layer and resolved continua with their rates."""
     cases = list(out["cases"])
     fig, axes = new_figure(3, len(cases), width=4.8 * len(cases), height=9.6)
     for j, name in enumerate(cases):

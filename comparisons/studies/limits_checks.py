@@ -73,7 +73,8 @@ def _ratio_check(case, lay, what, c, g_layer, g_free, unit, model="tail-layer", 
                  "N -> infinity limit", ran, ok, abs(g_layer) / abs(g_free) if ran and g_free else None,
                  f"gap {_fmt(g_layer)} against {_fmt(g_free)} {unit}", lay, "s0_end",
                  needs=None if ran else "needs a finite limit and gap to both continua")
-    chk["goal"] = bool(goal)
+    # what the verdict counts by: the model and the claim ('share' of the tail-free gap, or 'rate')
+    chk.update(goal=bool(goal), model=model, claim="share")
     return chk
 
 
@@ -110,6 +111,7 @@ def _rate_checks(summary: dict) -> list:
                              f"q_layer = {_fmt(ql['rate'])} +- {_fmt(ql.get('rate_err'))}, q_free = {_fmt(qf['rate'])} "
                              f"+- {_fmt(qf.get('rate_err'))} (s0 at the horizon)", lay, "s0_end",
                              needs=None if ran else "needs three c_lat or more with a finite limit"))
+        checks[-1].update(model="tail-layer", claim="rate")
     return checks
 
 
